@@ -1,0 +1,29 @@
+# Status of the QP controller after one control cycle.
+# header.stamp is the stamp of the joint state the cycle answered.
+std_msgs/Header header
+
+# QP solver status code of this cycle (see QP_* below) and a human-readable text.
+uint8 QP_SOLVED = 0
+uint8 QP_MAX_ITER = 1
+uint8 QP_PRIMAL_INFEASIBLE = 2
+uint8 QP_DUAL_INFEASIBLE = 3
+uint8 QP_NOT_RUN = 4
+uint8 QP_ERROR = 5
+uint8 qp_status
+string qp_status_text
+
+# Solver iterations this cycle.
+uint32 iterations
+
+# Time spent in each phase of this cycle [us]: state estimation, QP assembly (model,
+# tasks, constraints), QP solve, and the whole step.
+float64 estimate_time_us
+float64 build_time_us
+float64 solve_time_us
+float64 total_time_us
+
+# Cumulative counts since start: failed QP solves (the last command was held), control
+# deadlines missed (state arrived before the previous cycle finished, or too late), cycles run.
+uint64 qp_failures
+uint64 missed_deadlines
+uint64 cycle_count

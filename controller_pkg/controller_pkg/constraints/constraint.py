@@ -1,0 +1,83 @@
+"""Base of constraint geometries: what a constraint *is*, apart from how it is enforced."""
+
+import enum
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller_pkg.constraints.bound import Bound
+from controller_pkg.kinematics import KinematicsState
+from controller_pkg.robot_model import RobotModel
+
+
+class ConstraintKind(enum.Enum):
+    """Whether the geometry bounds a position-level quantity (15) or a velocity (16)."""
+
+    POSITION = "position"
+    VELOCITY = "velocity"
+
+
+@dataclass(frozen=True)
+class ConstraintRows:
+    r"""A geometry evaluated at the current state, signed so that ``h >= 0`` is feasible.
+
+    POSITION kind (eq. 15): ``h = s (value - bound)``, ``hd = s (J_value v - bound_rate)`` and
+
+    .. math:: \ddot h = J \dot v + \text{drift}
+
+    VELOCITY kind (eq. 16): ``h = s (rate - bound)`` is the velocity margin, ``hd`` is NaN
+    (an acceleration is not measured), and :math:`\dot h = J \dot v + \text{drift}`.
+
+    ``s`` is +1 for a lower bound (value >= bound) and -1 for an upper bound; ``J`` and
+    ``drift`` already carry the sign and the bound's second derivative.
+
+    Attributes:
+        kind: POSITION or VELOCITY.
+        h: constraint values, shape (m,), in the geometry's unit.
+        hd: time derivatives of h, shape (m,) (NaN for VELOCITY kind).
+        J: Jacobian of the second-level quantity w.r.t. vdot, shape (m, nv).
+        drift: the part of the second-level quantity that does not depend on vdot, shape (m,).
+        value: the unsigned constrained quantity (distance, joint position, ...), shape (m,).
+        bound: the bound at this time, shape (m,).
+        bound_rate: the bound's time derivative, shape (m,).
+        row_names: one name per row, for messages and logs.
+    """
+
+    kind: ConstraintKind
+    h: np.ndarray
+    hd: np.ndarray
+    J: np.ndarray
+    drift: np.ndarray
+    value: np.ndarray
+    bound: np.ndarray
+    bound_rate: np.ndarray
+    row_names: tuple[str, ...]
+
+
+class ConstraintGeometry(ABC):
+    """A constraint's geometry: h, J_h, drift J_h-dot v and a (time-varying) bound.
+
+    Subclasses set ``kind`` and ``geometry_name`` and implement :meth:`evaluate`. They validate
+    their arguments in the constructor (raise ``ConstraintDefinitionError`` naming the field).
+
+    Args:
+        name: name of the constraint (unique in a controller).
+        bound: the bound of each row, possibly time-varying.
+    """
+
+    kind: ConstraintKind = ConstraintKind.POSITION
+    geometry_name: str = ""
+
+    def __init__(self, name: str, bound: Bound):
+        self.name = name
+        self.bound = bound
+
+    @property
+    def n_rows(self) -> int:
+        """Number of scalar rows."""
+        return self.bound.size
+
+    @abstractmethod
+    def evaluate(self, robot: RobotModel, kin: KinematicsState, t: float) -> ConstraintRows:
+        """Evaluate the geometry at the state held by ``kin`` and time ``t`` in [s]."""

@@ -1,0 +1,50 @@
+"""Base of formulations: how a geometry's rows become QP rows on vdot."""
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller_pkg.constraints.constraint import ConstraintRows
+
+
+@dataclass(frozen=True)
+class FormulationRows:
+    r"""QP rows emitted by a formulation for one constraint, one entry per geometry row.
+
+    .. math:: J \dot v \geq \text{lower}
+
+    where ``lower`` already includes ``-drift``. Inactive rows have ``lower = -inf`` so that the
+    QP keeps its shape (the solver is not re-initialised when a constraint (de)activates).
+
+    Attributes:
+        active: whether each row is enforced this cycle, shape (m,), bool.
+        lower: lower bound on ``J vdot``, shape (m,); -inf where inactive.
+        kp: stiffness Kp of the ODI this cycle in [1/s^2], shape (m,) (0 for velocity kind).
+        kv: damping Kv in [1/s] (gamma for velocity kind), shape (m,).
+    """
+
+    active: np.ndarray
+    lower: np.ndarray
+    kp: np.ndarray
+    kv: np.ndarray
+
+
+class Formulation(ABC):
+    """Turns (h, hd) into a lower bound on the second-level quantity. Stateful, one per constraint.
+
+    Subclasses set ``formulation_name``, validate their parameters in the constructor
+    (``ConstraintDefinitionError`` naming the parameter and its allowed range) and handle both
+    kinds: POSITION rows (eq. 15 -> a 2nd-order ODI) and VELOCITY rows (eq. 16 -> eq. 23,
+    hdd + gamma hd >= 0, with the formulation's own gamma).
+    """
+
+    formulation_name: str = ""
+
+    @abstractmethod
+    def rows(self, c: ConstraintRows, dt: float) -> FormulationRows:
+        """QP rows for the geometry rows ``c``; ``dt`` is the control period in [s]."""
+
+    def reset(self) -> None:
+        """Forget any state (activation gains, switching mode): called after a hold/restart."""
+        return None  # stateless formulations have nothing to forget

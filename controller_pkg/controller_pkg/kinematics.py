@@ -1,0 +1,48 @@
+"""Kinematic quantities of the robot at one state, computed once per cycle and shared."""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from controller_pkg.robot_model import RobotModel
+
+
+@dataclass
+class KinematicsState:
+    """A Pinocchio data with everything the tasks and constraints read, at (q, v).
+
+    After :func:`update_kinematics`, ``data`` holds: joint and frame placements, joint
+    velocities and classical accelerations at ``vdot = 0`` (so frame accelerations are the drift
+    terms J-dot v), joint Jacobians (``computeJointJacobians``) and their time variation
+    (``computeJointJacobiansTimeVariation``), the CoM ``data.com[0]``, its velocity
+    ``data.vcom[0]``, its drift ``data.acom[0]`` (at vdot = 0) and Jacobian ``data.Jcom``.
+    Frame Jacobians are then cheap: ``pin.getFrameJacobian(model, data, fid, ref)``.
+
+    Attributes:
+        q: configuration, shape (nq,).
+        v: velocity, shape (nv,).
+        data: the Pinocchio data, updated in place each cycle.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    data: pin.Data
+
+
+def update_kinematics(robot: RobotModel, kin: KinematicsState, q: np.ndarray, v: np.ndarray):
+    """Recompute ``kin`` at (q, v) in place and return it."""
+    model, data = robot.model, kin.data
+    kin.q, kin.v = q, v
+    pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+    pin.computeJointJacobians(model, data, q)
+    pin.computeJointJacobiansTimeVariation(model, data, q, v)
+    pin.updateFramePlacements(model, data)
+    pin.centerOfMass(model, data, q, v, np.zeros(model.nv))
+    pin.jacobianCenterOfMass(model, data, False)  # reuses the joint Jacobians above
+    return kin
+
+
+def make_kinematics(robot: RobotModel, q: np.ndarray, v: np.ndarray) -> KinematicsState:
+    """A fresh KinematicsState at (q, v)."""
+    return update_kinematics(robot, KinematicsState(q, v, robot.model.createData()), q, v)

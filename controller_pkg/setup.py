@@ -1,0 +1,30 @@
+"""ament_python package of the QP controller library and its nodes."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "controller_pkg"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="Adaptive-gains controls team",
+    maintainer_email="controls@adaptive-gains.org",
+    description="Closed-loop QP controller with adaptive-gain constraints.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "constraint_talker = controller_pkg.ros.constraint_talker:main",
+            "constraint_listener = controller_pkg.ros.constraint_listener:main",
+        ],
+    },
+)

@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# make setup: venv with pinned wheels, the CMake export fix, colcon build. Idempotent: every
+# step checks a stamp and does nothing when its inputs did not change.
+set -euo pipefail
+ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$ROOT"
+PYTHON="${PYTHON:-python3.11}"
+VENV="$ROOT/.venv"
+LOCK="$ROOT/requirements/lock.txt"
+WS="$ROOT/ros_ws"
+PACKAGES=(constraint_msgs controller_pkg sim_bridge)
+
+step() { printf '\n[setup] %s\n' "$*"; }
+fail() {
+  printf '\n[setup] FAILED at step "%s": %s\n' "$1" "$2" >&2
+  exit 1
+}
+digest() { sha256sum "$@" | sha256sum | cut -d' ' -f1; }
+
+# 1. Interpreter.
+step "1/4 python: $PYTHON"
+command -v "$PYTHON" >/dev/null \
+  || fail "python" "$PYTHON not found; install CPython 3.11 (the ROS 2 Jazzy wheels are cp311) or set PYTHON=/path/to/python3.11"
+"$PYTHON" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' \
+  || fail "python" "$PYTHON is not CPython 3.11; set PYTHON=/path/to/python3.11"
+
+# 2. venv + pinned requirements.
+want="$(digest "$LOCK")"
+if [ -f "$VENV/.requirements.sha256" ] && [ "$(cat "$VENV/.requirements.sha256")" = "$want" ]; then
+  step "2/4 venv: up to date ($VENV)"
+else
+  step "2/4 venv: installing requirements/lock.txt into $VENV (about 1 GB, 2-4 min on a fresh machine)"
+  [ -x "$VENV/bin/python" ] || "$PYTHON" -m venv "$VENV" || fail "venv" "could not create $VENV"
+  "$VENV/bin/python" -m pip install --disable-pip-version-check -q --no-deps -r "$LOCK" \
+    || fail "venv" "pip install -r requirements/lock.txt failed (see the error above); check PyPI access and disk space"
+  "$VENV/bin/python" -m pip check >/dev/null \
+    || { "$VENV/bin/python" -m pip check; fail "venv" "installed packages are inconsistent; regenerate requirements/lock.txt"; }
+  echo "$want" > "$VENV/.requirements.sha256"
+fi
+
+# 3. The wheels export the builder's include paths in their CMake targets: point them here.
+step "3/4 cmake export fix"
+"$VENV/bin/python" "$ROOT/scripts/fix_cmake_exports.py" || fail "cmake export fix" "see the message above"
+
+# 4. colcon build, only when a build input changed (python sources are symlinked).
+build_inputs() {
+  find "${PACKAGES[@]}" -type f \( -name package.xml -o -name setup.py -o -name setup.cfg \
+    -o -name CMakeLists.txt -o -name '*.msg' -o -path '*/resource/*' -o -path '*/config/*' \) | sort
+  find "${PACKAGES[@]}" -name '*.py' -path '*/scripts/*' | sort
+}
+want_build="$(build_inputs | xargs sha256sum | sha256sum | cut -d' ' -f1)"
+if [ -f "$WS/install/.build.sha256" ] && [ "$(cat "$WS/install/.build.sha256")" = "$want_build" ] \
+   && [ -f "$WS/install/setup.bash" ]; then
+  step "4/4 colcon build: up to date ($WS/install)"
+else
+  step "4/4 colcon build: ${PACKAGES[*]} into ros_ws/install"
+  (
+    set +u
+    # shellcheck disable=SC1091
+    source "$VENV/bin/activate"
+    export AMENT_PREFIX_PATH="$VIRTUAL_ENV" CMAKE_PREFIX_PATH="$VIRTUAL_ENV"
+    cd "$WS"
+    colcon build --symlink-install --base-paths "${PACKAGES[@]/#/../}" \
+      --event-handlers console_cohesion+ status- summary+ \
+      --cmake-args -DPython3_EXECUTABLE="$VIRTUAL_ENV/bin/python" -DBUILD_TESTING=OFF \
+      > "$WS/colcon_build.log" 2>&1
+  ) || { tail -n 40 "$WS/colcon_build.log" >&2; fail "colcon build" "see ros_ws/colcon_build.log"; }
+  echo "$want_build" > "$WS/install/.build.sha256"
+fi
+step "done. Source the environment with: source ros_ws/env.sh"

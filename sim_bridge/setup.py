@@ -1,0 +1,27 @@
+"""ament_python package of the MuJoCo simulator node."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "sim_bridge"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="Adaptive-gains controls team",
+    maintainer_email="controls@adaptive-gains.org",
+    description="MuJoCo simulator of the robot as a ROS 2 node.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [],
+    },
+)

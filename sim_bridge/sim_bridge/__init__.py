@@ -1,0 +1,1 @@
+"""MuJoCo simulator of the robot as a ROS 2 node."""
