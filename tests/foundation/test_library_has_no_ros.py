@@ -22,8 +22,8 @@ def test_library_import_does_not_load_rclpy():
     out = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, check=False)
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout.strip().splitlines()[-1])
-    assert "controller_pkg.robot_model" in result["modules"]
-    assert len(result["modules"]) >= 5
+    expected = {"controller_pkg.robot_model", "controller_pkg.kinematics", "controller_pkg.errors"}
+    assert expected <= set(result["modules"]), result["modules"]
     assert result["ros"] == [], f"library modules loaded ROS: {result['ros']}"
 
 
