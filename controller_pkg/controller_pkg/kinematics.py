@@ -46,3 +46,16 @@ def update_kinematics(robot: RobotModel, kin: KinematicsState, q: np.ndarray, v:
 def make_kinematics(robot: RobotModel, q: np.ndarray, v: np.ndarray) -> KinematicsState:
     """A fresh KinematicsState at (q, v)."""
     return update_kinematics(robot, KinematicsState(q, v, robot.model.createData()), q, v)
+
+
+def update_dynamics(robot: RobotModel, kin: KinematicsState):
+    r"""Add the terms of the equation of motion to ``kin`` (after :func:`update_kinematics`).
+
+    Fills ``data.M`` (joint-space inertia, symmetric, shape (nv, nv)) and ``data.nle``
+    (Coriolis, centrifugal and gravity terms :math:`N(q, v)`, shape (nv,)) at ``(kin.q, kin.v)``.
+    Kept apart from :func:`update_kinematics` so that kinematic-only users do not pay for it.
+    """
+    model, data = robot.model, kin.data
+    pin.crba(model, data, kin.q)  # the Python binding of Pinocchio 4 fills the whole matrix
+    pin.nonLinearEffects(model, data, kin.q, kin.v)
+    return kin

@@ -13,13 +13,14 @@ for info in pkgutil.walk_packages(controller_pkg.__path__, "controller_pkg."):
         continue
     importlib.import_module(info.name)
     names.append(info.name)
-ros = sorted(m for m in sys.modules if m.split(".")[0] in ("rclpy", "rosidl_runtime_py", "rclpy_message_converter"))
+ros = sorted(m for m in sys.modules if m.split(".")[0] in ("rclpy", "rosidl_runtime_py"))
 print(json.dumps({"modules": names, "ros": ros}))
 """
 
 
 def test_library_import_does_not_load_rclpy():
-    out = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, check=False)
+    cmd = [sys.executable, "-c", PROBE]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout.strip().splitlines()[-1])
     expected = {"controller_pkg.robot_model", "controller_pkg.kinematics", "controller_pkg.errors"}

@@ -39,7 +39,9 @@ class ConstraintTalker(Node):
         )
         self.count = self.get_parameter("count").value
         self.sent = 0
-        self.pub_states = self.create_publisher(ConstraintStateArray, "/controller/constraints", 10)
+        self.pub_states = self.create_publisher(
+            ConstraintStateArray, "/controller/constraints", 10
+        )
         self.pub_status = self.create_publisher(ControllerStatus, "/controller/status", 10)
         self.pub_bound = self.create_publisher(BoundCommand, "/controller/bounds", 10)
         self.timer = self.create_timer(1.0 / self.get_parameter("rate_hz").value, self.tick)
@@ -73,7 +75,8 @@ class ConstraintTalker(Node):
         status.header.stamp = stamp
         self.pub_states.publish(states)
         self.pub_status.publish(status)
-        self.pub_bound.publish(BoundCommand(constraint_name="elbow_r_waist", bound=0.06 + 1e-3 * k))
+        bound = BoundCommand(constraint_name="elbow_r_waist", bound=0.06 + 1e-3 * k)
+        self.pub_bound.publish(bound)
         self.sent += 1
 
 
