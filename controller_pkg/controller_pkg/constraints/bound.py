@@ -65,6 +65,8 @@ class Bound:
         moving = self._rate > 0.0
         if np.any(moving):
             delta = self._target[moving] - self._start[moving]
-            done = self._rate[moving] * (t - self._t0[moving]) >= np.abs(delta)
+            elapsed = t - self._t0[moving]
+            # a ramp set to start later has not started yet: value() holds, so the rate is 0
+            done = (self._rate[moving] * elapsed >= np.abs(delta)) | (elapsed < 0.0)
             out[moving] = np.where(done, 0.0, np.sign(delta) * self._rate[moving])
         return out

@@ -48,3 +48,22 @@ class Formulation(ABC):
     def reset(self) -> None:
         """Forget any state (activation gains, switching mode): called after a hold/restart."""
         return None  # stateless formulations have nothing to forget
+
+
+def velocity_rows(c: ConstraintRows, gamma: float) -> FormulationRows:
+    r"""Rows of a VELOCITY-kind geometry (eq. 23), always active.
+
+    .. math:: J \dot v \geq -\gamma h - \text{drift}
+
+    Args:
+        c: the geometry's rows (VELOCITY kind: h is the velocity margin).
+        gamma: first-order gain in [1/s].
+
+    Returns:
+        FormulationRows, every entry of shape (m,).
+    """
+    m = c.h.size
+    return FormulationRows(
+        active=np.ones(m, dtype=bool), lower=-gamma * c.h - c.drift, kp=np.zeros(m),
+        kv=np.full(m, gamma),
+    )

@@ -1,0 +1,234 @@
+"""Building a :class:`Controller` from a plain dict (the ROS node passes its YAML parameters).
+
+Schema (every key optional unless marked; ranges are checked, errors name the parameter)::
+
+    dt: 0.005                       # control period [s], (0, 1]
+    integration: reference          # reference | measured (how q* is integrated)
+    estimator:
+      yaw: kinematics               # kinematics | imu
+      base_velocity: contact_jacobian   # contact_jacobian | gyro | finite_difference
+      velocity_cutoff_hz: 0.0       # joint velocity low-pass [Hz], >= 0 (0: none)
+      ground_height: 0.0            # [m]
+      initial_base_xy: [0.0, 0.0]   # [m]
+    qp:
+      eliminate_torque: true        # x = [vdot, f] (fast) or [vdot, tau, f]
+      regularization: {vdot: 1.0e-6, tau: 0.0, force: 1.0e-6}   # >= 0
+      eps_abs: 1.0e-6               # > 0
+      max_iter: 200                 # >= 1
+    contacts:                       # default: JVRC-1's two feet
+      left_foot: {frame: L_ANKLE_P_S, sole_center: [0.038, 0, -0.1077],
+                  sole_half_size: [0.099, 0.042], mu: 0.7, gamma: 10.0}
+    tasks:                          # name -> task; type required
+      posture: {type: posture, kp: 10.0, kd: null, weight: 1.0,
+                joint_weights: {"*_KNEE": 30.0}, target: {L_KNEE: 0.7}}
+      right_hand: {type: frame_position, frame: r_wrist, kp: 50.0, weight: 100.0,
+                   target: [0.3, -0.3, 0.9]}       # target null: hold the current one
+      head: {type: frame_orientation, frame: NECK_P_S, target: [0, 0, 0, 1]}
+      com: {type: com, axes: [0, 1], kp: 10.0, target: null}
+    constraints:                    # name -> geometry fields + formulation
+      left_shoulder: {type: joint_position, joints: [L_SHOULDER_R, L_SHOULDER_P],
+                      formulation: {type: adaptive_gains, h_d: 0.1}}
+"""
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from controller_pkg.constraints import GEOMETRIES
+from controller_pkg.contacts.foot_contact import (
+    JVRC1_SOLE_CENTER,
+    JVRC1_SOLE_HALF_SIZE,
+    FootContact,
+)
+from controller_pkg.controller import INTEGRATION_MODES, Controller
+from controller_pkg.errors import ConfigurationError, ControllerError
+from controller_pkg.estimator.kinematic_inertial_estimator import (
+    BASE_VELOCITY_SOURCES,
+    YAW_SOURCES,
+    Anchor,
+    KinematicInertialEstimator,
+)
+from controller_pkg.formulations import FORMULATIONS
+from controller_pkg.qp.constraint_pair import ConstraintPair
+from controller_pkg.qp.proxqp_solver import ProxQpSolver
+from controller_pkg.qp.qp_builder import QpBuilder
+from controller_pkg.robot_model import RobotModel
+from controller_pkg.tasks import JVRC1_POSTURE_WEIGHTS, TASK_TYPES, joint_weights
+from controller_pkg.tasks.posture_task import PostureTask
+
+#: JVRC-1's feet, used when the config has no ``contacts``.
+JVRC1_CONTACTS = {
+    "left_foot": {"frame": "L_ANKLE_P_S"},
+    "right_foot": {"frame": "R_ANKLE_P_S"},
+}
+
+_TOP_KEYS = ("dt", "integration", "estimator", "qp", "contacts", "tasks", "constraints")
+
+
+def _section(cfg: Mapping, key: str, where: str, allowed) -> Mapping:
+    value = cfg.get(key, {}) if key else cfg
+    if value is None:
+        value = {}
+    name = f"{where}.{key}" if where and key else (key or where)
+    if not isinstance(value, Mapping):
+        raise ConfigurationError(name, f"must be a mapping, got {type(value).__name__}")
+    if allowed is not None:
+        unknown = sorted(set(value) - set(allowed))
+        if unknown:
+            raise ConfigurationError(
+                f"{name}.{unknown[0]}" if name else unknown[0],
+                f"unknown parameter; allowed: {', '.join(allowed)}",
+            )
+    return value
+
+
+def _number(cfg: Mapping, key: str, where: str, default, *, low=-np.inf, high=np.inf,
+            low_open=False) -> float:
+    value = cfg.get(key, default)
+    name = f"{where}.{key}" if where else key
+    rng = f"{'(' if low_open else '['}{low}, {high}]"
+    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+        raise ConfigurationError(name, f"must be a finite number in {rng}, got {value!r}")
+    if value < low or value > high or (low_open and value == low):
+        raise ConfigurationError(name, f"{value} out of range {rng}")
+    return float(value)
+
+
+def _choice(cfg: Mapping, key: str, where: str, choices, default) -> str:
+    value = cfg.get(key, default)
+    if value not in choices:
+        raise ConfigurationError(f"{where}.{key}" if where else key,
+                                 f"one of {', '.join(choices)}; got {value!r}")
+    return value
+
+
+def _gain(value, where: str):
+    """A gain or weight: a number >= 0 or a list of them."""
+    arr = np.asarray(value, dtype=object)
+    items = [value] if arr.ndim == 0 else list(np.ravel(arr))
+    for x in items:
+        if isinstance(x, bool) or not isinstance(x, int | float) or not np.isfinite(x) or x < 0:
+            raise ConfigurationError(where, f"must be >= 0 (a number or a list), got {value!r}")
+    return value
+
+
+def build_tasks(robot: RobotModel, cfg: Mapping):
+    """Tasks from ``{name: {type, ...}}``."""
+    tasks = []
+    for name, tcfg in _section(cfg, "tasks", "", None).items():
+        where = f"tasks.{name}"
+        tcfg = _section(tcfg, "", where, None)
+        kind = _choice(tcfg, "type", where, tuple(TASK_TYPES), None)
+        common = ("type", "kp", "kd", "weight", "target")
+        kw = {}
+        for key in ("kp", "kd", "weight"):
+            if tcfg.get(key) is not None:
+                kw[key] = _gain(tcfg[key], f"{where}.{key}")
+        if kind == "posture":
+            _section(tcfg, "", where, (*common, "joint_weights", "default_joint_weight"))
+            patterns = tcfg.get("joint_weights", JVRC1_POSTURE_WEIGHTS
+                                if robot.n_joints == 32 and "WAIST_Y" in robot.joint_names
+                                else {})
+            patterns = _section({"w": patterns}, "w", where, None)
+            default = _number(tcfg, "default_joint_weight", where, 1.0, low=0.0)
+            jw = joint_weights(robot, patterns, default)
+            task = PostureTask(name, robot, target=tcfg.get("target"), joint_weight=jw, **kw)
+        elif kind in ("frame_position", "frame_orientation"):
+            _section(tcfg, "", where, (*common, "frame"))
+            if "frame" not in tcfg:
+                raise ConfigurationError(f"{where}.frame", "required (a frame name)")
+            task = TASK_TYPES[kind](name, robot, tcfg["frame"], target=tcfg.get("target"), **kw)
+        else:
+            _section(tcfg, "", where, (*common, "axes"))
+            task = TASK_TYPES[kind](name, robot, target=tcfg.get("target"),
+                                    axes=tcfg.get("axes", (0, 1, 2)), **kw)
+        tasks.append(task)
+    return tasks
+
+
+def build_contacts(robot: RobotModel, cfg: Mapping):
+    """Foot contacts from ``{name: {frame, sole_center?, sole_half_size?, mu?, gamma?}}``."""
+    contacts = []
+    section = cfg.get("contacts") or JVRC1_CONTACTS
+    for name, ccfg in _section({"c": section}, "c", "contacts", None).items():
+        where = f"contacts.{name}"
+        ccfg = _section(ccfg, "", where, ("frame", "sole_center", "sole_half_size", "mu",
+                                          "gamma"))
+        if "frame" not in ccfg:
+            raise ConfigurationError(f"{where}.frame", "required (the foot link's frame)")
+        contacts.append(FootContact(
+            name, robot, ccfg["frame"],
+            sole_center=ccfg.get("sole_center", JVRC1_SOLE_CENTER),
+            sole_half_size=ccfg.get("sole_half_size", JVRC1_SOLE_HALF_SIZE),
+            mu=_number(ccfg, "mu", where, 0.7, low=0.0, low_open=True),
+            gamma=_number(ccfg, "gamma", where, 10.0, low=0.0),
+        ))
+    return contacts
+
+
+def build_constraints(robot: RobotModel, cfg: Mapping):
+    """Geometry x formulation pairs from ``{name: {type, ..., formulation: {type, ...}}}``."""
+    pairs = []
+    for name, ccfg in _section(cfg, "constraints", "", None).items():
+        where = f"constraints.{name}"
+        ccfg = _section(ccfg, "", where, None)
+        kind = _choice(ccfg, "type", where, tuple(GEOMETRIES), None)
+        fcfg = _section(ccfg, "formulation", where, None)
+        fkind = _choice(fcfg, "type", f"{where}.formulation", tuple(FORMULATIONS), None)
+        geometry = GEOMETRIES[kind].from_config(name, robot, ccfg)
+        fargs = {k: v for k, v in fcfg.items() if k != "type"}
+        formulation = FORMULATIONS[fkind].from_config(fargs, f"{where}.formulation")
+        pairs.append(ConstraintPair(geometry, formulation))
+    return pairs
+
+
+def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controller:
+    """A controller from a config dict (see the module docstring); default robot JVRC-1.
+
+    Raises:
+        ConfigurationError: (or a subclass) naming the parameter and its allowed range.
+    """
+    cfg = _section(cfg, "", "", _TOP_KEYS)
+    robot = robot or RobotModel.jvrc1()
+    dt = _number(cfg, "dt", "", 0.005, low=0.0, high=1.0, low_open=True)
+    integration = _choice(cfg, "integration", "", INTEGRATION_MODES, "reference")
+    try:
+        tasks = build_tasks(robot, cfg)
+        contacts = build_contacts(robot, cfg)
+        constraints = build_constraints(robot, cfg)
+    except ConfigurationError:
+        raise
+    except ControllerError as exc:  # e.g. FrameNotFound from a task or contact
+        raise ConfigurationError("config", str(exc)) from exc
+    ecfg = _section(cfg, "estimator", "", ("yaw", "base_velocity", "velocity_cutoff_hz",
+                                           "ground_height", "initial_base_xy"))
+    anchors = [Anchor(c.name, robot, c.frame, _sole_offset(robot, c)) for c in contacts]
+    estimator = KinematicInertialEstimator(
+        robot, anchors,
+        yaw=_choice(ecfg, "yaw", "estimator", YAW_SOURCES, "kinematics"),
+        base_velocity=_choice(ecfg, "base_velocity", "estimator", BASE_VELOCITY_SOURCES,
+                              "contact_jacobian"),
+        velocity_cutoff_hz=_number(ecfg, "velocity_cutoff_hz", "estimator", 0.0, low=0.0),
+        ground_height=_number(ecfg, "ground_height", "estimator", 0.0),
+        initial_base_xy=ecfg.get("initial_base_xy", (0.0, 0.0)),
+    )
+    qcfg = _section(cfg, "qp", "", ("eliminate_torque", "regularization", "eps_abs", "max_iter"))
+    rcfg = _section(qcfg, "regularization", "qp", ("vdot", "tau", "force"))
+    reg = tuple(_number(rcfg, k, "qp.regularization", d, low=0.0)
+                for k, d in (("vdot", 1e-6), ("tau", 0.0), ("force", 1e-6)))
+    elim = qcfg.get("eliminate_torque", True)
+    if not isinstance(elim, bool):
+        raise ConfigurationError("qp.eliminate_torque", f"must be true or false, got {elim!r}")
+    builder = QpBuilder(robot, tasks, contacts, constraints, dt, eliminate_torque=elim,
+                        regularization=reg)
+    solver = ProxQpSolver(
+        eps_abs=_number(qcfg, "eps_abs", "qp", 1e-6, low=0.0, low_open=True),
+        max_iter=int(_number(qcfg, "max_iter", "qp", 200, low=1)),
+    )
+    return Controller(robot, estimator, builder, solver, integration=integration)
+
+
+def _sole_offset(robot: RobotModel, contact: FootContact) -> np.ndarray:
+    """The contact's sole centre in its frame (the estimator anchors at the same point)."""
+    f = robot.model.frames[robot.frame_id(contact.frame)]
+    return (f.placement.inverse() * contact.joint_to_sole).translation

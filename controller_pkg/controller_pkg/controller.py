@@ -1,0 +1,258 @@
+"""The per-cycle step of the closed-loop QP controller: estimate, build, solve, integrate."""
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller_pkg.errors import ConfigurationError, ControllerError
+from controller_pkg.estimator.estimator import EstimatedState, ImuReading, StateEstimator
+from controller_pkg.kinematics import KinematicsState, update_dynamics, update_kinematics
+from controller_pkg.qp.proxqp_solver import ProxQpSolver
+from controller_pkg.qp.qp_builder import QpBuilder
+from controller_pkg.qp.qp_solver import QpSolver
+from controller_pkg.robot_model import RobotModel
+
+#: How q* is integrated: from the previous command (mc_rtc's way, the default) or from the
+#: estimated state every cycle (kept to show the difference, see DESIGN.md).
+INTEGRATION_MODES = ("reference", "measured")
+
+
+@dataclass(frozen=True)
+class JointCommand:
+    """Desired actuated-joint state, in the model's joint order.
+
+    Attributes:
+        names: joint names, length n.
+        q: desired positions q* in [rad], shape (n,), within the joint limits.
+        qd: desired velocities qd* in [rad/s], shape (n,).
+        tau: torques of the QP solution in [Nm], shape (n,).
+    """
+
+    names: tuple[str, ...]
+    q: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+
+
+@dataclass(frozen=True)
+class PhaseTimes:
+    """Wall-clock durations of the phases of one step, in [s].
+
+    Attributes:
+        estimate: state estimation.
+        kinematics: Pinocchio (kinematics, Jacobians, mass matrix, nonlinear effects).
+        assembly: tasks, contacts, constraints, QP matrices.
+        solve: the QP solve.
+        total: the whole step.
+    """
+
+    estimate: float
+    kinematics: float
+    assembly: float
+    solve: float
+    total: float
+
+
+@dataclass(frozen=True)
+class ConstraintState:
+    """One constraint's rows this cycle (for the status messages), shapes (m,).
+
+    Attributes:
+        name: constraint name.
+        geometry: geometry kind (``geometry_name``).
+        formulation: formulation name.
+        kind: "position" or "velocity".
+        row_names: one name per row.
+        active: whether each row was enforced.
+        h: constraint values (>= 0 feasible).
+        hd: their rates (NaN for velocity kind).
+        value: the constrained quantity.
+        bound: the bound.
+        bound_rate: the bound's rate.
+        kp: stiffness Kp in [1/s^2].
+        kv: damping Kv in [1/s].
+        h_d: activation margin (NaN when the formulation has none).
+    """
+
+    name: str
+    geometry: str
+    formulation: str
+    kind: str
+    row_names: tuple[str, ...]
+    active: np.ndarray
+    h: np.ndarray
+    hd: np.ndarray
+    value: np.ndarray
+    bound: np.ndarray
+    bound_rate: np.ndarray
+    kp: np.ndarray
+    kv: np.ndarray
+    h_d: np.ndarray
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """What one controller step produced.
+
+    Attributes:
+        t: time of the step in [s].
+        command: the joint command.
+        times: phase durations.
+        constraints: state of every constraint.
+        qp_status: the solver's status text.
+        qp_iterations: solver iterations.
+        state: the estimated state the QP was built from.
+        vdot: QP accelerations, shape (nv,).
+        forces: contact forces, shape (n_forces,) (each in its contact's axes).
+        resynchronised: whether the reference was reset to the estimated state this step.
+    """
+
+    t: float
+    command: JointCommand
+    times: PhaseTimes
+    constraints: tuple[ConstraintState, ...]
+    qp_status: str
+    qp_iterations: int
+    state: EstimatedState
+    vdot: np.ndarray
+    forces: np.ndarray
+    resynchronised: bool
+
+
+def _margin(formulation, m: int) -> np.ndarray:
+    h_d = getattr(formulation, "h_d", None)
+    if h_d is None:
+        h_d = getattr(formulation, "margin", None)
+    if h_d is None:
+        return np.full(m, np.nan)
+    return np.broadcast_to(np.asarray(h_d, dtype=float), (m,)).copy()
+
+
+class Controller:
+    r"""Closed-loop whole-body QP controller for a position-controlled robot.
+
+    Each :meth:`step`: estimate (q, v) from encoders and IMU, update the kinematics and the
+    dynamics once, build the QP from that state, solve it, and integrate :math:`\dot v^*` into
+    the command. With ``integration="reference"`` the command is integrated from the previous
+    command (q*, qd* carried), as mc_rtc does,
+
+    .. math:: q^*_{k+1} = q^*_k + \dot q^*_k\,dt + \tfrac12 \ddot q^*\,dt^2, \quad
+        \dot q^*_{k+1} = \dot q^*_k + \ddot q^*\,dt
+
+    and re-synchronised to the estimated state at start and after :meth:`hold` (or a failed
+    step); with ``"measured"`` it starts from the estimated state every cycle. q* is clipped to
+    the joint limits (qd* zeroed where it points outwards).
+
+    Args:
+        robot: the robot model.
+        estimator: the state estimator.
+        builder: the QP builder (tasks, contacts, constraints, dt).
+        solver: the QP solver; default a warm-started ProxQP.
+        integration: "reference" or "measured".
+    """
+
+    def __init__(self, robot: RobotModel, estimator: StateEstimator, builder: QpBuilder,
+                 solver: QpSolver | None = None, integration: str = "reference"):
+        if integration not in INTEGRATION_MODES:
+            raise ConfigurationError(
+                "integration", f"one of {INTEGRATION_MODES}, got {integration!r}"
+            )
+        self.robot, self.estimator, self.builder = robot, estimator, builder
+        self.solver = solver or ProxQpSolver()
+        self.integration = integration
+        self.dt = builder.dt
+        self.kin = KinematicsState(robot.q_reference.copy(), np.zeros(robot.nv),
+                                   robot.model.createData())
+        self._q_cmd = None
+        self._qd_cmd = None
+        self._last = None
+        self._resync = True
+        self._started = False
+        self._q_min, self._q_max = robot.limits.q_min, robot.limits.q_max
+
+    @property
+    def last_command(self) -> JointCommand | None:
+        """The last valid command (None before the first successful step)."""
+        return self._last
+
+    def reset(self) -> None:
+        """Restart: estimator, solver warm start, formulations; the reference resyncs."""
+        self.estimator.reset()
+        self.solver.reset()
+        self._started = False
+        self._resync = True
+
+    def hold(self) -> JointCommand | None:
+        """Hold the last valid command; the next step re-synchronises the reference."""
+        self._resync = True
+        return self._last
+
+    def step(self, t: float, joint_positions, imu) -> StepResult:
+        """One control cycle at time ``t`` [s].
+
+        Args:
+            t: time of the sample in [s].
+            joint_positions: encoder positions in [rad], shape (n_joints,), model order.
+            imu: an :class:`ImuReading`, or a pair (quaternion xyzw (4,), gyro [rad/s] (3,)).
+
+        Returns:
+            StepResult: the command (q*, qd* shape (n_joints,)), times, constraint states.
+
+        Raises:
+            EstimationError: bad sensor input. InfeasibleQp: no QP solution. Either way the
+                caller holds :attr:`last_command`; the next step re-synchronises.
+        """
+        try:
+            return self._step(t, joint_positions, imu)
+        except ControllerError:
+            self._resync = True
+            raise
+
+    def _step(self, t, joint_positions, imu) -> StepResult:
+        t0 = time.perf_counter()
+        if not isinstance(imu, ImuReading):
+            imu = ImuReading(*imu)
+        state = self.estimator.estimate(t, joint_positions, imu)
+        t1 = time.perf_counter()
+        kin = update_kinematics(self.robot, self.kin, state.q, state.v)
+        update_dynamics(self.robot, kin)
+        t2 = time.perf_counter()
+        resync = self._resync or self.integration == "measured"
+        if self._resync or not self._started:
+            self.builder.reset(kin)
+        problem = self.builder.build(kin, t)
+        t3 = time.perf_counter()
+        sol = self.solver.solve(problem)
+        t4 = time.perf_counter()
+        vdot, tau, forces = problem.split(sol.x)
+        if resync:
+            q_ref, qd_ref = state.q[7:], state.v[6:]
+        else:
+            q_ref, qd_ref = self._q_cmd, self._qd_cmd
+        qdd = vdot[6:]
+        dt = self.dt
+        q_cmd = q_ref + qd_ref * dt + 0.5 * dt * dt * qdd
+        qd_cmd = qd_ref + qdd * dt
+        low, high = q_cmd < self._q_min, q_cmd > self._q_max
+        if low.any() or high.any():
+            q_cmd = np.clip(q_cmd, self._q_min, self._q_max)
+            qd_cmd = np.where(low, np.maximum(qd_cmd, 0.0), np.where(high, np.minimum(qd_cmd, 0.0),
+                                                                     qd_cmd))
+        self._q_cmd, self._qd_cmd = q_cmd, qd_cmd
+        self._resync, self._started = False, True
+        command = JointCommand(self.robot.joint_names, q_cmd.copy(), qd_cmd.copy(), tau.copy())
+        self._last = command
+        states = []
+        for pair, (rows, frows) in zip(self.builder.constraints, problem.constraint_rows,
+                                       strict=True):
+            states.append(ConstraintState(
+                pair.name, pair.geometry.geometry_name, pair.formulation.formulation_name,
+                rows.kind.value, rows.row_names, frows.active, rows.h, rows.hd, rows.value,
+                rows.bound, rows.bound_rate, frows.kp, frows.kv,
+                _margin(pair.formulation, rows.h.size),
+            ))
+        t5 = time.perf_counter()
+        times = PhaseTimes(t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t0)
+        return StepResult(float(t), command, times, tuple(states), sol.status, sol.iterations,
+                          state, vdot.copy(), forces.copy(), resync)

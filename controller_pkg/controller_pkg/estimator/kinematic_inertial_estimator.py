@@ -1,0 +1,226 @@
+"""Floating base from the IMU and the leg kinematics anchored at the feet in contact."""
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from controller_pkg.errors import ConfigurationError, EstimationError
+from controller_pkg.estimator.estimator import (
+    EstimatedState,
+    ImuReading,
+    StateEstimator,
+    checked_vector,
+)
+from controller_pkg.estimator.joint_velocity_filter import JointVelocityFilter
+from controller_pkg.robot_model import RobotModel
+
+_LOCAL = pin.ReferenceFrame.LOCAL
+YAW_SOURCES = ("kinematics", "imu")
+BASE_VELOCITY_SOURCES = ("contact_jacobian", "gyro", "finite_difference")
+
+
+def _rot_z(psi: float) -> np.ndarray:
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class Anchor:
+    """A frame of the robot (a sole) whose world pose is fixed while it is in contact.
+
+    Args:
+        name: anchor (contact) name.
+        robot: the robot model.
+        frame: the frame the anchor is attached to.
+        offset: position of the anchor in ``frame`` in [m], shape (3,).
+    """
+
+    def __init__(self, name: str, robot: RobotModel, frame: str, offset=(0.0, 0.0, 0.0)):
+        self.name = name
+        self.frame_id = robot.frame_id(frame)
+        f = robot.model.frames[self.frame_id]
+        self.joint_id = f.parentJoint
+        self.joint_to_anchor = f.placement * pin.SE3(np.eye(3), np.asarray(offset, float))
+        self._action_inv = self.joint_to_anchor.inverse().toActionMatrix()
+        #: world pose, set when contact begins; None while not anchored
+        self.world: pin.SE3 | None = None
+        self.world_yaw = 0.0
+        self.active = True
+
+    def place(self, world_pose: pin.SE3 | None) -> None:
+        """Fix the anchor's world pose (None: anchor again at the next sample)."""
+        self.world = None if world_pose is None else world_pose.copy()
+        if world_pose is not None:
+            R = world_pose.rotation
+            self.world_yaw = math.atan2(R[1, 0], R[0, 0])
+
+
+class KinematicInertialEstimator(StateEstimator):
+    r"""Kinematic-inertial observer (paper ref. [29]): IMU tilt + anchored leg kinematics.
+
+    Orientation: roll and pitch of the base from the IMU quaternion; yaw from the kinematics of
+    the anchors (``yaw="kinematics"``: the yaw that puts the anchored feet at the yaw they had
+    when contact began) or from the IMU (``yaw="imu"``). Position: each anchor's world pose
+    :math:`{}^W T_a` is fixed when its contact begins, and
+
+    .. math:: p_b = \frac{1}{k} \sum_a \left({}^W p_a - R_b \, {}^b p_a(q_j)\right)
+
+    Base velocity (in the base frame): from the contact Jacobians (anchors at rest,
+    :math:`J_{a,b} \nu + J_{a,j} \dot q = 0`; :math:`J_{a,b}` is the action matrix of the base
+    seen from the anchor, so :math:`\nu = -\mathrm{Ad}({}^bT_a) J_{a,j} \dot q`, averaged over the
+    anchors), optionally with the angular part from the gyro, or by finite difference of the
+    base pose.
+    Joint velocities: :class:`JointVelocityFilter`.
+
+    At the first sample (and after :meth:`reset`) anchors are placed so that the base is at
+    ``initial_base_xy`` and the lowest anchor at ``ground_height``; :meth:`set_anchor` places
+    one explicitly.
+
+    Args:
+        robot: the robot model.
+        anchors: the anchors (feet), all in contact at start.
+        yaw: "kinematics" or "imu".
+        base_velocity: "contact_jacobian", "gyro" (angular from the gyro, linear from the
+            contacts) or "finite_difference".
+        velocity_cutoff_hz: joint velocity low-pass cut-off in [Hz] (0: none).
+        ground_height: height of the ground in [m].
+        initial_base_xy: base position in the ground plane at start in [m], shape (2,).
+    """
+
+    def __init__(self, robot: RobotModel, anchors: Sequence[Anchor], *,
+                 yaw: str = "kinematics",
+                 base_velocity: str = "contact_jacobian", velocity_cutoff_hz: float = 0.0,
+                 ground_height: float = 0.0, initial_base_xy=(0.0, 0.0)):
+        if yaw not in YAW_SOURCES:
+            raise ConfigurationError("estimator.yaw", f"one of {YAW_SOURCES}, got {yaw!r}")
+        if base_velocity not in BASE_VELOCITY_SOURCES:
+            raise ConfigurationError(
+                "estimator.base_velocity", f"one of {BASE_VELOCITY_SOURCES}, got {base_velocity!r}"
+            )
+        if not anchors:
+            raise ConfigurationError("estimator.anchors", "at least one anchor (foot) is needed")
+        xy = np.asarray(initial_base_xy, dtype=float)
+        if xy.shape != (2,) or not np.all(np.isfinite(xy)) or not np.isfinite(ground_height):
+            raise ConfigurationError("estimator.initial_base_xy", "expected 2 finite values [m]")
+        self.robot = robot
+        self.anchors = {a.name: a for a in anchors}
+        self.yaw_source, self.base_velocity_source = yaw, base_velocity
+        self.ground_height, self.initial_base_xy = float(ground_height), xy
+        self.velocity = JointVelocityFilter(robot.n_joints, velocity_cutoff_hz)
+        self._data = robot.model.createData()
+        self._qb = pin.neutral(robot.model)  # base at identity: leg kinematics in base frame
+        self._vb = np.zeros(robot.nv)
+        self._base_imu = self._base_frame_pose(robot.imu_frame_id)
+        self._imu_rotated = not np.allclose(self._base_imu.rotation, np.eye(3))
+        self.reset()
+
+    def _base_frame_pose(self, frame_id: int) -> pin.SE3:
+        pin.framesForwardKinematics(self.robot.model, self._data, self._qb)
+        return self._data.oMf[frame_id].copy()
+
+    def reset(self) -> None:
+        """See :meth:`StateEstimator.reset`: anchors are placed again at the next sample."""
+        self.velocity.reset()
+        for a in self.anchors.values():
+            a.place(None)
+        self._previous = None
+
+    def set_contacts(self, names: Sequence[str]) -> None:
+        """Anchors in contact from now on; a newly active one is anchored at the next sample."""
+        unknown = set(names) - set(self.anchors)
+        if unknown:
+            raise ConfigurationError("estimator.contacts", f"unknown anchors {sorted(unknown)}")
+        for name, a in self.anchors.items():
+            active = name in names
+            if active and not a.active:
+                a.place(None)
+            a.active = active
+
+    def set_anchor(self, name: str, world_pose: pin.SE3) -> None:
+        """Place anchor ``name`` at ``world_pose`` (e.g. a foot's known pose on the ground)."""
+        if name not in self.anchors:
+            raise ConfigurationError("estimator.anchors", f"unknown anchor {name!r}")
+        self.anchors[name].place(world_pose)
+
+    def estimate(self, t: float, joint_positions, imu: ImuReading) -> EstimatedState:
+        """See :meth:`StateEstimator.estimate`."""
+        robot = self.robot
+        qj = checked_vector(joint_positions, robot.n_joints, "joint_positions")
+        quat = checked_vector(imu.quaternion_xyzw, 4, "imu.quaternion_xyzw")
+        gyro = checked_vector(imu.gyro, 3, "imu.gyro")
+        norm = math.sqrt(float(quat @ quat))
+        if abs(norm - 1.0) > 0.1:
+            raise EstimationError(f"imu.quaternion_xyzw: not a unit quaternion (norm {norm})")
+        if not math.isfinite(t):
+            raise EstimationError(f"time is not finite: {t}")
+        active = [a for a in self.anchors.values() if a.active]
+        if not active:
+            raise EstimationError("no anchor in contact: the base position is unobservable")
+        qd = self.velocity.update(t, qj)
+        model, data = robot.model, self._data
+        qb, vb = self._qb, self._vb
+        qb[7:] = qj
+        vb[6:] = qd
+        pin.forwardKinematics(model, data, qb, vb)  # base at rest: anchor motion from joints
+        base_anchor = [data.oMi[a.joint_id] * a.joint_to_anchor for a in active]
+        # orientation: IMU, then yaw from the anchors
+        x, y, z, w = quat / norm
+        R_b = pin.Quaternion(w, x, y, z).toRotationMatrix()
+        if self._imu_rotated:
+            R_b = R_b @ self._base_imu.rotation.T
+        anchored = [(a, bTa) for a, bTa in zip(active, base_anchor, strict=True)
+                    if a.world is not None]
+        if self.yaw_source == "kinematics" and anchored:
+            s_sum = c_sum = 0.0
+            for a, bTa in anchored:
+                Rf = R_b @ bTa.rotation
+                psi = a.world_yaw - math.atan2(Rf[1, 0], Rf[0, 0])
+                s_sum += math.sin(psi)
+                c_sum += math.cos(psi)
+            R_b = _rot_z(math.atan2(s_sum, c_sum)) @ R_b
+        # position from the anchored feet, or initial placement
+        if anchored:
+            p_b = np.zeros(3)
+            for a, bTa in anchored:
+                p_b += a.world.translation - R_b @ bTa.translation
+            p_b /= len(anchored)
+        else:
+            heights = [float(R_b[2] @ bTa.translation) for bTa in base_anchor]
+            p_b = np.array([*self.initial_base_xy, self.ground_height - min(heights)])
+        world_base = pin.SE3(R_b, p_b)
+        for a, bTa in zip(active, base_anchor, strict=True):
+            if a.world is None:
+                a.place(world_base * bTa)
+        v_base = self._base_velocity(active, base_anchor, gyro, world_base, t)
+        self._previous = (t, world_base)
+        q_full = np.empty(robot.nq)
+        q_full[:3] = p_b
+        q_full[3:7] = pin.Quaternion(R_b).coeffs()
+        q_full[7:] = qj
+        v_full = np.empty(robot.nv)
+        v_full[:6] = v_base
+        v_full[6:] = qd
+        return EstimatedState(float(t), q_full, v_full)
+
+    def _base_velocity(self, active, base_anchor, gyro, world_base, t) -> np.ndarray:
+        if self.base_velocity_source == "finite_difference":
+            if self._previous is None or not t > self._previous[0]:
+                return np.zeros(6)
+            t0, prev = self._previous
+            return pin.log6(prev.actInv(world_base)).vector / (t - t0)
+        # anchor a at rest in the world: Ad(aTb) nu + V_a(qd) = 0, V_a the anchor twist that the
+        # joints alone give (local frame), so nu = -Ad(bTa) V_a; averaged over the anchors
+        data = self._data
+        nu = np.zeros(6)
+        for a, bTa in zip(active, base_anchor, strict=True):
+            Va = a.joint_to_anchor.actInv(data.v[a.joint_id])
+            if self.base_velocity_source == "gyro":
+                omega = self._base_imu.rotation @ gyro
+                # base-frame velocity of the anchor point: lin + omega x p + R Va.linear = 0
+                lin = -np.cross(omega, bTa.translation) - bTa.rotation @ Va.linear
+                nu[:3] += lin
+                nu[3:] += omega
+            else:
+                nu -= bTa.act(Va).vector
+        return nu / len(active)

@@ -1,0 +1,76 @@
+"""Viability formulation (A. Del Prete 2018) as simplified in the paper, eq. 21."""
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from controller_pkg.constraints.constraint import ConstraintKind, ConstraintRows
+from controller_pkg.constraints.validation import check_keys, get_float
+from controller_pkg.errors import ConstraintDefinitionError
+from controller_pkg.formulations.formulation import Formulation, FormulationRows, velocity_rows
+
+
+class Viability(Formulation):
+    r"""Constant-deceleration viability: :math:`\dot h_{i+1} + \sqrt{\alpha h} \geq 0`.
+
+    At activation (first cycle with ``h <= h_d`` and ``hd < 0``) the constant deceleration is
+    fixed as in the paper's IV-A, :math:`\ddot h_{const} = \dot h_{z0}^2 / (2 h_d)`,
+    :math:`\alpha = 2 \ddot h_{const}`; then the switching logic of eq. 21 gives
+
+    .. math:: J \dot v \geq -\frac{1}{dt}\left(\dot h + \sqrt{\alpha h}\right) - \text{drift}
+        \ (h > 0), \qquad J \dot v \geq -\frac{1}{dt} \dot h - \text{drift} \ (h \leq 0)
+
+    While inside the margin with ``hd >= 0`` (resting or moving away) the row stays inactive:
+    alpha would be 0 and the row would forbid any approach, and h cannot decrease until hd < 0,
+    the cycle at which alpha is computed. The row deactivates when ``h > h_d``. VELOCITY rows
+    use eq. 23 with gamma = 1 / dt.
+
+    Args:
+        h_d: activation margin in the geometry's unit, > 0.
+    """
+
+    formulation_name = "viability"
+
+    def __init__(self, h_d: float):
+        if not (np.isfinite(h_d) and h_d > 0.0):
+            raise ConstraintDefinitionError("viability.h_d", f"must be > 0, got {h_d}")
+        self.h_d = float(h_d)
+        self.reset()
+
+    @classmethod
+    def from_config(cls, cfg: Mapping, name: str = "viability") -> "Viability":
+        """Build from ``{h_d}``."""
+        check_keys(cfg, ("h_d",), name)
+        return cls(get_float(cfg, "h_d", name, low=0.0, low_open=True))
+
+    def reset(self) -> None:
+        """Deactivate every row."""
+        self._active = np.zeros(0, dtype=bool)
+        self._alpha = np.zeros(0)
+
+    @property
+    def hdd_const(self) -> np.ndarray:
+        """The constant deceleration per row in [unit/s^2] (0 where inactive)."""
+        return self._alpha / 2.0
+
+    def rows(self, c: ConstraintRows, dt: float) -> FormulationRows:
+        """QP rows for ``c``; ``dt`` is the control period in [s]."""
+        if c.kind is ConstraintKind.VELOCITY:
+            return velocity_rows(c, 1.0 / dt)
+        m = c.h.size
+        if self._active.size != m:
+            self._active = np.zeros(m, dtype=bool)
+            self._alpha = np.zeros(m)
+        h, hd = c.h, c.hd
+        inside = h <= self.h_d
+        new = inside & ~self._active & (hd < 0.0)
+        self._alpha[new] = hd[new] ** 2 / self.h_d  # alpha = 2 hdd_const
+        active = inside & (self._active | new)
+        self._alpha[~active] = 0.0
+        self._active = active
+        root = np.sqrt(self._alpha * np.maximum(h, 0.0))
+        lower = np.where(active, -(hd + root) / dt - c.drift, -np.inf)
+        kp = np.where(active & (h > 0.0), root / (dt * np.where(h > 0.0, h, 1.0)), 0.0)
+        return FormulationRows(
+            active=active.copy(), lower=lower, kp=kp, kv=np.where(active, 1.0 / dt, 0.0)
+        )

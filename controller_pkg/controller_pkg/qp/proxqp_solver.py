@@ -1,0 +1,69 @@
+"""ProxSuite's dense ProxQP, persistent and warm-started."""
+
+import numpy as np
+import proxsuite
+
+from controller_pkg.errors import ConfigurationError, InfeasibleQp
+from controller_pkg.qp.qp_problem import QpProblem
+from controller_pkg.qp.qp_solver import QpSolution, QpSolver
+
+_SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+
+
+class ProxQpSolver(QpSolver):
+    """One ``proxsuite.proxqp.dense.QP``, updated and warm-started every cycle.
+
+    The solver is initialised (``init``, about 3 ms on JVRC-1) on the first solve, when the
+    shapes (n, n_eq, n_in) change and after a failure; otherwise ``update`` + ``solve`` starts
+    from the previous primal-dual solution (a couple of iterations).
+
+    Args:
+        eps_abs: absolute tolerance on primal and dual residuals, > 0.
+        max_iter: iteration limit, >= 1.
+    """
+
+    def __init__(self, eps_abs: float = 1e-6, max_iter: int = 200):
+        if not (np.isfinite(eps_abs) and eps_abs > 0):
+            raise ConfigurationError("qp.eps_abs", f"must be > 0, got {eps_abs}")
+        if int(max_iter) < 1:
+            raise ConfigurationError("qp.max_iter", f"must be >= 1, got {max_iter}")
+        self.eps_abs = float(eps_abs)
+        self.max_iter = int(max_iter)
+        self._qp = None
+        self._shape = None
+        #: number of (re)initialisations so far
+        self.initialisations = 0
+
+    def reset(self) -> None:
+        """See :meth:`QpSolver.reset`."""
+        self._qp = None
+        self._shape = None
+
+    def _init(self, p: QpProblem) -> None:
+        n, n_eq, n_in = p.shape
+        qp = proxsuite.proxqp.dense.QP(n, n_eq, n_in)
+        qp.settings.eps_abs = self.eps_abs
+        qp.settings.eps_rel = 0.0
+        qp.settings.max_iter = self.max_iter
+        qp.settings.verbose = False
+        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        qp.init(p.H, p.g, p.A, p.b, p.C, p.l, p.u)
+        self._qp, self._shape = qp, p.shape
+        self.initialisations += 1
+
+    def solve(self, problem: QpProblem) -> QpSolution:
+        """See :meth:`QpSolver.solve`."""
+        reinit = self._qp is None or problem.shape != self._shape
+        if reinit:
+            self._init(problem)
+        else:
+            self._qp.update(problem.H, problem.g, problem.A, problem.b, problem.C, problem.l,
+                            problem.u)
+        self._qp.solve()
+        res = self._qp.results
+        status = res.info.status
+        x = res.x
+        if status != _SOLVED or not np.all(np.isfinite(x)):
+            self.reset()
+            raise InfeasibleQp(problem.copy(), str(status))
+        return QpSolution(x.copy(), str(status), int(res.info.iter), reinit)

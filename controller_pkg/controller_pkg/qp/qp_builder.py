@@ -1,0 +1,207 @@
+"""Assembly of the whole-body QP from tasks, contacts and constraints."""
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from controller_pkg.contacts.contact import Contact
+from controller_pkg.errors import ConfigurationError
+from controller_pkg.kinematics import KinematicsState
+from controller_pkg.qp.constraint_pair import ConstraintPair
+from controller_pkg.qp.qp_problem import QpLayout, QpProblem
+from controller_pkg.robot_model import RobotModel
+from controller_pkg.tasks.task import Task
+
+#: What stands for an infinite bound in C's rows (ProxSuite is given finite numbers).
+QP_INFINITY = 1e20
+
+
+class QpBuilder:
+    r"""Builds the QP of one cycle into preallocated arrays.
+
+    Decision vector :math:`\chi = [\dot v, \tau, f]` (``eliminate_torque=False``) with
+
+    .. math::
+        [M \;\; -S^T \;\; -J_f^T]\,\chi = -N, \quad J_c \dot v = \text{rhs}_c, \quad
+        F f \geq 0, \quad \tau_{\min} \leq \tau \leq \tau_{\max}, \quad
+        J_h \dot v \geq \text{lower}
+
+    or :math:`x = [\dot v, f]` (``eliminate_torque=True``, the default: about half the solve
+    time): the 6 floating-base rows of (1) are the equality and
+    :math:`\tau = M_a \dot v + N_a - J_{f,a}^T f` (the actuated rows) is bounded through rows of C.
+    Both forms have the same optimum. The cost is
+
+    .. math:: \tfrac12 \sum_k \|J_k \dot v + \dot J_k v - u_k\|^2_{W_k}
+        + \tfrac12 (w_{\dot v} \|\dot v\|^2 + w_\tau \|\tau\|^2 + w_f \|f\|^2)
+
+    Args:
+        robot: the robot model.
+        tasks: the tasks (cost terms).
+        contacts: the contacts (equalities and forces).
+        constraints: geometry x formulation pairs (inequality rows).
+        dt: control period in [s], passed to the formulations.
+        eliminate_torque: x = [vdot, f] instead of [vdot, tau, f].
+        regularization: weights (w_vdot, w_tau, w_force), each >= 0.
+        tau_max: torque limits in [Nm], shape (n_joints,); default the model's.
+    """
+
+    def __init__(self, robot: RobotModel, tasks: Sequence[Task], contacts: Sequence[Contact],
+                 constraints: Sequence[ConstraintPair], dt: float, *,
+                 eliminate_torque: bool = True, regularization=(1e-6, 0.0, 1e-6),
+                 tau_max=None):
+        if not (np.isfinite(dt) and dt > 0):
+            raise ConfigurationError("dt", f"control period must be > 0 [s], got {dt}")
+        reg = np.asarray(regularization, dtype=float)
+        if reg.shape != (3,) or not np.all(np.isfinite(reg)) or np.any(reg < 0):
+            raise ConfigurationError("qp.regularization", "expected 3 weights >= 0")
+        names = [x.name for x in tasks] + [c.name for c in contacts] + \
+            [p.name for p in constraints]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise ConfigurationError("names", f"tasks, contacts and constraints share {dup}")
+        self.robot, self.dt = robot, float(dt)
+        self.tasks, self.contacts = list(tasks), list(contacts)
+        self.constraints = list(constraints)
+        self.eliminate_torque = bool(eliminate_torque)
+        self.w_vdot, self.w_tau, self.w_force = (float(w) for w in reg)
+        tau_max = robot.limits.tau_max if tau_max is None else np.asarray(tau_max, float)
+        if tau_max.shape != (robot.n_joints,) or np.any(tau_max <= 0):
+            raise ConfigurationError("qp.tau_max", f"expected {robot.n_joints} values > 0")
+        self.tau_max = tau_max.copy()
+        self._allocate()
+
+    def _allocate(self) -> None:
+        nv, na = self.robot.nv, self.robot.n_joints
+        nf = sum(c.n_forces for c in self.contacts)
+        n_tau_x = 0 if self.eliminate_torque else na
+        n = nv + n_tau_x + nf
+        eq, row = [], 0
+        n_eom = 6 if self.eliminate_torque else nv
+        eq.append(("dynamics", row, row + n_eom))
+        row += n_eom
+        for c in self.contacts:
+            eq.append((c.name, row, row + c.n_equalities))
+            row += c.n_equalities
+        n_eq = row
+        ineq, row = [], 0
+        for c in self.contacts:
+            ineq.append((f"{c.name}.friction", row, row + c.n_friction_rows))
+            row += c.n_friction_rows
+        ineq.append(("torque", row, row + na))
+        row += na
+        for p in self.constraints:
+            ineq.append((p.name, row, row + p.geometry.n_rows))
+            row += p.geometry.n_rows
+        n_in = row
+        self.layout = QpLayout(nv, na, nf, not self.eliminate_torque, tuple(eq), tuple(ineq))
+        self._H, self._g = np.zeros((n, n)), np.zeros(n)
+        self._A, self._b = np.zeros((n_eq, n)), np.zeros(n_eq)
+        self._C = np.zeros((n_in, n))
+        self._l, self._u = np.full(n_in, -QP_INFINITY), np.full(n_in, QP_INFINITY)
+        tau = self.layout.rows("torque")
+        if self.eliminate_torque:
+            self._T = self._C[tau]  # a view: the torque rows of C are the torque map
+        else:
+            self._T = np.zeros((na, n))
+            self._T[:, nv:nv + na] = np.eye(na)
+            self._A[6:nv, nv:nv + na] = -np.eye(na)  # -S^T
+            self._C[tau, nv:nv + na] = np.eye(na)
+            self._l[tau], self._u[tau] = -self.tau_max, self.tau_max
+        self._T0 = np.zeros(na)
+        self._Jf = np.zeros((nf, nv))
+        # least-squares rows of the cost: sqrt(W) (J x - (u - drift)) of the tasks that are not
+        # joint selections, then (when tau is eliminated and w_tau > 0) sqrt(w_tau) tau; joint
+        # tasks add a diagonal, the regularization is a constant Hessian (BLAS products of
+        # these sizes cost about 10 GFlop/s here: flops matter)
+        self._m_tasks = sum(t.dim for t in self.tasks if t.selection is None)
+        m_ls = self._m_tasks + (na if self.eliminate_torque and self.w_tau > 0 else 0)
+        self._Q, self._r = np.zeros((m_ls, n)), np.zeros(m_ls)
+        self._H0 = np.zeros((n, n))
+        self._H0[:nv, :nv] = self.w_vdot * np.eye(nv)
+        if not self.eliminate_torque:
+            self._H0[nv:nv + na, nv:nv + na] = self.w_tau * np.eye(na)
+        self._fs = self.layout.force_slice
+        self._H0[self._fs, self._fs] = self.w_force * np.eye(nf)
+        self._sw_tau = np.sqrt(self.w_tau)
+        self._contact_force_slices = []
+        f0 = self._fs.start
+        for c in self.contacts:
+            self._contact_force_slices.append(slice(f0, f0 + c.n_forces))
+            f0 += c.n_forces
+        self._tau_rows = tau
+        self._n_contact_blocks = len(self.contacts)
+
+    def reset(self, kin: KinematicsState) -> None:
+        """Restart: tasks take their hold targets, formulations forget their state."""
+        for task in self.tasks:
+            task.reset(self.robot, kin)
+        for p in self.constraints:
+            p.formulation.reset()
+
+    def build(self, kin: KinematicsState, t: float) -> QpProblem:
+        """The QP at the state held by ``kin`` (kinematics and dynamics updated) at time t [s]."""
+        robot, data, lay = self.robot, kin.data, self.layout
+        nv, fs = lay.nv, self._fs
+        A, b, C, l, u = self._A, self._b, self._C, self._l, self._u
+        M, N = data.M, data.nle
+        Q, r_ls, r = self._Q, self._r, 0
+        joint_terms = []
+        for task in self.tasks:
+            terms = task.terms(robot, kin)
+            if terms.selection is not None:
+                joint_terms.append(terms)
+                continue
+            m = task.dim
+            sw = np.sqrt(terms.weight)
+            np.multiply(terms.J, sw[:, None], out=Q[r:r + m, :nv])
+            r_ls[r:r + m] = sw * (terms.desired - terms.drift)
+            r += m
+        # contacts
+        Jf = self._Jf
+        eq0 = lay.eq_blocks[0][2]
+        for c, (_, r0, r1), (_, i0, i1), cf in zip(
+            self.contacts, lay.eq_blocks[1:], lay.in_blocks, self._contact_force_slices,
+            strict=False,
+        ):
+            rows = c.evaluate(robot, kin)
+            A[r0:r1, :nv] = rows.J
+            b[r0:r1] = rows.rhs
+            Jf[cf.start - fs.start:cf.stop - fs.start] = rows.force_jacobian
+            C[i0:i1, cf] = rows.friction
+            l[i0:i1] = 0.0
+        # equation of motion (1)
+        T0 = self._T0
+        if self.eliminate_torque:
+            A[:eq0, :nv] = M[:6]
+            A[:eq0, fs] = -Jf[:, :6].T
+            b[:eq0] = -N[:6]
+            T = self._T  # rows of C: tau = M_a vdot - J_fa^T f + N_a
+            T[:, :nv] = M[6:]
+            T[:, fs] = -Jf[:, 6:].T
+            T0[:] = N[6:]
+            np.subtract(-self.tau_max, T0, out=l[self._tau_rows])
+            np.subtract(self.tau_max, T0, out=u[self._tau_rows])
+            if self._sw_tau > 0:
+                np.multiply(T, self._sw_tau, out=Q[r:])
+                np.multiply(T0, -self._sw_tau, out=r_ls[r:])
+        else:
+            A[:eq0, :nv] = M
+            A[:eq0, fs] = -Jf.T
+            b[:eq0] = -N
+        H = np.add(self._H0, Q.T @ Q, out=self._H)
+        g = np.matmul(Q.T, -r_ls, out=self._g)
+        n = lay.n
+        for terms in joint_terms:
+            cols = terms.selection
+            H.flat[cols * (n + 1)] += terms.weight
+            g[cols] -= terms.weight * (terms.desired - terms.drift)
+        # constraint rows (10): J_h vdot >= lower
+        evaluated = []
+        for p, (_, i0, i1) in zip(self.constraints, lay.in_blocks[self._n_contact_blocks + 1:],
+                                  strict=True):
+            rows = p.geometry.evaluate(robot, kin, t)
+            frows = p.formulation.rows(rows, self.dt)
+            C[i0:i1, :nv] = rows.J
+            np.maximum(frows.lower, -QP_INFINITY, out=l[i0:i1])
+            evaluated.append((rows, frows))
+        return QpProblem(H, g, A, b, C, l, u, self._T, T0, lay, tuple(evaluated))

@@ -1,0 +1,98 @@
+"""The QP of one control cycle, as a plain value."""
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class QpLayout:
+    """Where things are in the decision vector and in the rows of a :class:`QpProblem`.
+
+    Attributes:
+        nv: number of accelerations (vdot comes first in x).
+        n_tau: number of actuated joints.
+        n_forces: number of contact force components (last in x).
+        torque_in_decision: True for x = [vdot, tau, f]; False for x = [vdot, f], tau
+            eliminated (the EoM's 6 floating-base rows are the equality, the actuated rows
+            give tau, whose bounds become rows of C).
+        eq_blocks: (name, start, stop) of the row blocks of A, in order.
+        in_blocks: (name, start, stop) of the row blocks of C, in order.
+    """
+
+    nv: int
+    n_tau: int
+    n_forces: int
+    torque_in_decision: bool
+    eq_blocks: tuple[tuple[str, int, int], ...]
+    in_blocks: tuple[tuple[str, int, int], ...]
+
+    @property
+    def n(self) -> int:
+        """Size of the decision vector."""
+        return self.nv + (self.n_tau if self.torque_in_decision else 0) + self.n_forces
+
+    @property
+    def force_slice(self) -> slice:
+        """Slice of the contact forces in x."""
+        return slice(self.n - self.n_forces, self.n)
+
+    def rows(self, name: str, inequality: bool = True) -> slice:
+        """Slice of the rows of block ``name`` in C (or in A when ``inequality`` is False)."""
+        for block, start, stop in self.in_blocks if inequality else self.eq_blocks:
+            if block == name:
+                return slice(start, stop)
+        raise KeyError(name)
+
+
+@dataclass(frozen=True)
+class QpProblem:
+    r"""One QP, in ProxSuite's form.
+
+    .. math:: \min_x \tfrac12 x^T H x + g^T x \quad \text{s.t.} \quad A x = b, \quad
+        l \leq C x \leq u
+
+    The arrays belong to the :class:`~controller_pkg.qp.QpBuilder` that made them and are
+    overwritten by its next ``build``: :meth:`copy` to keep one.
+
+    Attributes:
+        H: Hessian, shape (n, n).
+        g: linear cost, shape (n,).
+        A: equality matrix, shape (n_eq, n).
+        b: equality right-hand side, shape (n_eq,).
+        C: inequality matrix, shape (n_in, n).
+        l: lower bounds, shape (n_in,) (a large negative number where unbounded).
+        u: upper bounds, shape (n_in,) (a large positive number where unbounded).
+        torque_map: tau = torque_map @ x + torque_offset, shape (n_tau, n).
+        torque_offset: shape (n_tau,).
+        layout: where things are.
+        constraint_rows: per constraint of the controller, (ConstraintRows, FormulationRows)
+            evaluated for this QP.
+    """
+
+    H: np.ndarray
+    g: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    C: np.ndarray
+    l: np.ndarray
+    u: np.ndarray
+    torque_map: np.ndarray
+    torque_offset: np.ndarray
+    layout: QpLayout
+    constraint_rows: tuple = ()
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """(n, n_eq, n_in): the solver is re-initialised when this changes."""
+        return self.H.shape[0], self.A.shape[0], self.C.shape[0]
+
+    def copy(self) -> "QpProblem":
+        """A copy that owns its arrays."""
+        arrays = ("H", "g", "A", "b", "C", "l", "u", "torque_map", "torque_offset")
+        return replace(self, **{k: getattr(self, k).copy() for k in arrays})
+
+    def split(self, x: np.ndarray):
+        """(vdot (nv,), tau (n_tau,), f (n_forces,)) of a solution x."""
+        lay = self.layout
+        return x[:lay.nv], self.torque_map @ x + self.torque_offset, x[lay.force_slice]

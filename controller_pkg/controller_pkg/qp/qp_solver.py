@@ -1,0 +1,40 @@
+"""Base of QP solvers: own the warm start, re-initialise only when shapes change."""
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller_pkg.qp.qp_problem import QpProblem
+
+
+@dataclass(frozen=True)
+class QpSolution:
+    """A solved QP.
+
+    Attributes:
+        x: the solution, shape (n,).
+        status: the solver's status text.
+        iterations: solver iterations.
+        reinitialised: whether the solver was (re)initialised for this solve.
+    """
+
+    x: np.ndarray
+    status: str
+    iterations: int
+    reinitialised: bool
+
+
+class QpSolver(ABC):
+    """A persistent QP solver.
+
+    ``solve`` raises ``InfeasibleQp`` (carrying a copy of the problem) when no solution is found.
+    """
+
+    @abstractmethod
+    def solve(self, problem: QpProblem) -> QpSolution:
+        """Solve ``problem``, warm-started from the previous solution when shapes match."""
+
+    @abstractmethod
+    def reset(self) -> None:
+        """Forget the warm start: the next solve initialises the solver."""

@@ -1,0 +1,117 @@
+"""Benchmark of Controller.step on JVRC-1: ``python tests/bench/bench_controller_step.py``.
+
+A kinematic closed loop (the command's vdot integrated as the next state, IMU and encoders made
+from it) with posture and right-hand tasks and the constraints of the paper's experiments:
+collision distances waist/torso - elbows, CoM polygon, joint position limits of every joint,
+relative velocity waist - elbows. Prints median and p99 of each phase over the steps.
+"""
+
+import argparse
+import sys
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from controller_pkg.config import build_controller
+
+PAIRS = [["WAIST_R_S", "L_ELBOW_P_S"], ["WAIST_R_S", "R_ELBOW_P_S"]]
+PHASES = ("estimate", "kinematics", "assembly", "solve", "total")
+
+
+def config(eliminate_torque: bool, formulation: str) -> dict:
+    """The benchmark's controller configuration."""
+    from controller_pkg.robot_model import RobotModel
+
+    robot = RobotModel.jvrc1()
+    return robot, {
+        "dt": 0.005,
+        "qp": {"eliminate_torque": eliminate_torque},
+        "tasks": {
+            "posture": {"type": "posture", "kp": 10.0},
+            "right_hand": {"type": "frame_position", "frame": "r_wrist", "kp": 50.0,
+                           "weight": 100.0},
+        },
+        "constraints": {
+            "elbow_collision": {"type": "distance", "pairs": PAIRS, "delta_min": [0.06, 0.06],
+                                "formulation": {"type": formulation, "h_d": 0.04}},
+            "com_polygon": {"type": "com_polygon",
+                            "vertices": [[-0.03, -0.1], [0.12, -0.1], [0.12, 0.1], [-0.03, 0.1]],
+                            "formulation": {"type": formulation, "h_d": 0.02}},
+            "joint_limits": {"type": "joint_position", "joints": list(robot.joint_names),
+                             "formulation": {"type": formulation, "h_d": 0.1}},
+            "elbow_velocity": {"type": "relative_velocity", "pairs": PAIRS,
+                               "min_rate": [-0.05, -0.05],
+                               "formulation": {"type": "adaptive_gains", "h_d": 0.04}},
+        },
+    }
+
+
+def run(steps: int, eliminate_torque: bool, formulation: str) -> dict:
+    """Step the controller ``steps`` times; phase durations in [ms], shape (steps,) each."""
+    robot, cfg = config(eliminate_torque, formulation)
+    ctl = build_controller(cfg, robot)
+    model, data = robot.model, robot.model.createData()
+    q = robot.q_reference.copy()
+    pin.framesForwardKinematics(model, data, q)
+    foot = ctl.builder.contacts[0]
+    q[2] = -(data.oMi[foot.joint_id] * foot.joint_to_sole).translation[2]
+    v = np.zeros(robot.nv)
+    pin.framesForwardKinematics(model, data, q)
+    hand = data.oMf[robot.frame_id("r_wrist")].translation.copy()
+    ctl.builder.tasks[1].set_target(hand + np.array([0.25, -0.15, 0.1]))
+    dt = ctl.dt
+    times = {p: [] for p in PHASES}
+    failures = 0
+    for k in range(steps):
+        try:
+            res = ctl.step(k * dt, q[7:], (q[3:7], v[3:6]))
+        except Exception as exc:  # noqa: BLE001 - counted and reported
+            failures += 1
+            print(f"step {k}: {exc}", file=sys.stderr)
+            continue
+        for p in PHASES:
+            times[p].append(getattr(res.times, p) * 1e3)
+        vdot = res.vdot
+        q = pin.integrate(model, q, v * dt + 0.5 * vdot * dt * dt)
+        v = v + vdot * dt
+    out = {p: np.asarray(t[10:]) for p, t in times.items()}  # skip the initialisation steps
+    out["failures"] = failures
+    out["active"] = sum(int(np.sum(c.active)) for c in res.constraints)
+    out["rows"] = ctl.builder.layout.n, ctl.builder._C.shape[0]
+    # where the assembly goes: each geometry's evaluate at the final state
+    geo = {}
+    for pair in ctl.builder.constraints:
+        ts = []
+        for _ in range(200):
+            t1 = time.perf_counter()
+            pair.geometry.evaluate(robot, ctl.kin, steps * dt)
+            ts.append((time.perf_counter() - t1) * 1e3)
+        geo[pair.name] = float(np.median(ts))
+    out["geometries"] = geo
+    return out
+
+
+def main() -> None:
+    """Run and print the figures."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--full", action="store_true", help="x = [vdot, tau, f]")
+    parser.add_argument("--formulation", default="adaptive_gains")
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    out = run(args.steps, not args.full, args.formulation)
+    n, n_in = out["rows"]
+    print(f"JVRC-1, {args.steps} steps, x of size {n}, {n_in} inequality rows, "
+          f"{'tau in x' if args.full else 'tau eliminated'}, {args.formulation}; "
+          f"{out['failures']} QP failures, {out['active']} rows active at the end; "
+          f"wall {time.perf_counter() - t0:.1f} s")
+    print(f"{'phase':<12}{'median ms':>10}{'p99 ms':>10}")
+    for p in PHASES:
+        print(f"{p:<12}{np.median(out[p]):>10.3f}{np.percentile(out[p], 99):>10.3f}")
+    print("geometry evaluate, median ms (part of assembly): " + ", ".join(
+        f"{k} {v:.3f}" for k, v in out["geometries"].items()))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,87 @@
+"""1-D closed loop: a joint behind a stiff PD servo, each formulation against a bound.
+
+As in DESIGN.md ("How q* is made matters"): unit inertia, position servo (kp 10000, kd 200)
+simulated at 1 kHz, control at 200 Hz from an encoder (1e-4 rad quantization, 5e-5 rad noise),
+finite-difference velocity; the 1-D QP  min (qdd - u)^2  s.t. the formulation's row is a clip;
+the reference q*, qd* is integrated from the controller's own previous reference. The task
+(P 25, D 10) aims 0.1 rad beyond the bound q_max = 0.5 (h_d = 0.1). Metrics come from the
+simulated true state. Measured (seeds 0-2): adaptive holds the bound (0 violation, ends
+0.55 mrad short, still converging), RMS true qdd while active 1.7 rad/s^2 against 3.1 (damper)
+and 3.6 (viability); sign changes of the true velocity while active and moving 0/s against
+about 2/s (damper) and 21/s (viability; viability also violates by about 0.25 mrad).
+"""
+
+import numpy as np
+import pytest
+
+from controller_pkg.constraints import ConstraintKind, ConstraintRows
+from controller_pkg.formulations import AdaptiveGains, VelocityDamper, Viability
+
+DT_SIM, N_SUB = 1e-3, 5
+DT = DT_SIM * N_SUB
+Q_MAX, TARGET, H_D = 0.5, 0.6, 0.1
+RES, NOISE = 1e-4, 5e-5
+VEL_FLOOR = 0.02  # [rad/s]: about the finite-difference velocity noise (RES / DT)
+
+
+def simulate(form, seed=0, *, duration=3.0, kp_s=1e4, kd_s=200.0, P=25.0, D=10.0):
+    """Closed loop; returns per-1 ms arrays (q, qd, qdd, active) of the true joint."""
+    rng = np.random.default_rng(seed)
+    q = qd = 0.0
+    q_ref = qd_ref = 0.0
+    q_prev = None
+    J, drift, zero = np.array([[-1.0]]), np.zeros(1), np.zeros(1)
+    out = np.empty((int(duration / DT) * N_SUB, 4))
+    i = 0
+    for _ in range(int(duration / DT)):
+        q_meas = np.round((q + NOISE * rng.standard_normal()) / RES) * RES
+        qd_meas = 0.0 if q_prev is None else (q_meas - q_prev) / DT
+        q_prev = q_meas
+        u = -P * (q_meas - TARGET) - D * qd_meas
+        c = ConstraintRows(ConstraintKind.POSITION, np.array([Q_MAX - q_meas]),
+                           np.array([-qd_meas]), J, drift, np.array([q_meas]),
+                           np.array([Q_MAX]), zero, ("q:upper",))
+        rows = form.rows(c, DT)
+        qdd = min(u, -rows.lower[0])  # J qdd >= lower with J = -1 (lower = -inf: no clip)
+        q_ref += qd_ref * DT + 0.5 * qdd * DT**2  # from the previous reference, not measured
+        qd_ref += qdd * DT
+        for _ in range(N_SUB):
+            acc = kp_s * (q_ref - q) + kd_s * (qd_ref - qd)
+            qd += acc * DT_SIM
+            q += qd * DT_SIM
+            out[i] = q, qd, acc, rows.active[0]
+            i += 1
+    return out
+
+
+def metrics(log):
+    """(violation [rad], RMS true qdd while active [rad/s^2], sign changes/s, final gap [rad])."""
+    q, qd, acc, active = log.T
+    active = active.astype(bool)
+    moving = active & (np.abs(qd) > VEL_FLOOR)
+    flips = np.count_nonzero(np.diff(np.sign(qd[moving])) != 0)
+    return (max(0.0, float((q - Q_MAX).max())), float(np.sqrt(np.mean(acc[active] ** 2))),
+            flips / (active.sum() * DT_SIM), float(Q_MAX - q[-500:].mean()))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_adaptive_gains_hold_the_bound_without_chattering(seed):
+    results = {
+        name: metrics(simulate(make(), seed))
+        for name, make in (("adaptive", lambda: AdaptiveGains(H_D)),
+                           ("damper", lambda: VelocityDamper(H_D)),
+                           ("viability", lambda: Viability(H_D)))
+    }
+    for name, (viol, rms, flips, gap) in results.items():
+        print(f"{name:9s} violation {viol * 1e3:.3f} mrad  rms qdd {rms:.2f} rad/s^2  "
+              f"sign changes {flips:.1f}/s  final gap {gap * 1e3:.3f} mrad")
+    viol_a, rms_a, flips_a, gap_a = results["adaptive"]
+    assert viol_a <= 3 * NOISE  # holds the bound within the noise level
+    assert 0.0 <= gap_a < 2e-3  # and reaches it (the target lies beyond)
+    # measured ratios: RMS adaptive/damper 0.54, adaptive/viability 0.46
+    print("rms ratios", rms_a / results["damper"][1], rms_a / results["viability"][1])
+    assert rms_a < 0.7 * results["damper"][1]
+    assert rms_a < 0.7 * results["viability"][1]
+    # sign changes: adaptive 0/s, damper about 2/s, viability about 21/s
+    assert results["viability"][2] > 5.0 and results["damper"][2] > 0.5
+    assert flips_a <= 0.2 * min(results["damper"][2], results["viability"][2])

@@ -1,0 +1,260 @@
+"""Constraint geometries: finite-difference checks of h, J_h and drift, bounds, configs."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from controller_pkg.collision import collision_bodies, point_pair_kinematics
+from controller_pkg.constraints import (
+    GEOMETRIES,
+    Bound,
+    CartesianBox,
+    CollisionDistance,
+    ComPolygon,
+    ConstraintKind,
+    FieldOfView,
+    JointPositionBounds,
+    JointVelocityBounds,
+    RelativeVelocity,
+)
+from controller_pkg.errors import ConstraintDefinitionError
+from controller_pkg.kinematics import make_kinematics
+from controller_pkg.robot_model import RobotModel
+
+PAIRS = [["WAIST_R_S", "R_ELBOW_P_S"], ["WAIST_R_S", "L_ELBOW_P_S"]]
+EPS = 1e-5
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return RobotModel.jvrc1()
+
+
+@pytest.fixture(scope="module")
+def state(robot):
+    """A generic state: tilted, moving floating base, random joints and velocities."""
+    rng = np.random.default_rng(4)
+    q = robot.q_reference.copy()
+    q[:3] = (0.1, -0.2, 0.8)
+    q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(0.1, -0.05, 0.3)).coeffs()
+    q[7:] = np.clip(q[7:] + 0.1 * rng.standard_normal(robot.n_joints),
+                    robot.limits.q_min + 0.05, robot.limits.q_max - 0.05)
+    return q, rng.standard_normal(robot.nv), rng.standard_normal(robot.nv)
+
+
+def _rows(robot, geom, q, v, t=0.0):
+    return geom.evaluate(robot, make_kinematics(robot, q, v), t)
+
+
+def _fd(robot, geom, q, v, a, *, eps=EPS):
+    """Central differences along q(t) = q + t v + t^2/2 a (pin.integrate), v(t) = v + t a.
+
+    Returns rows at t=0, d/dt h at a = 0 (POSITION) and d/dt of hd (POSITION) or of h
+    (VELOCITY) along the accelerated curve.
+    """
+    m = robot.model
+    r0 = _rows(robot, geom, q, v)
+    hp = _rows(robot, geom, pin.integrate(m, q, eps * v), v).h
+    hm = _rows(robot, geom, pin.integrate(m, q, -eps * v), v).h
+    qp = pin.integrate(m, q, eps * v + 0.5 * eps**2 * a)
+    qm = pin.integrate(m, q, -eps * v + 0.5 * eps**2 * a)
+    field = "hd" if geom.kind is ConstraintKind.POSITION else "h"
+    up = getattr(_rows(robot, geom, qp, v + eps * a), field)
+    down = getattr(_rows(robot, geom, qm, v - eps * a), field)
+    return r0, (hp - hm) / (2 * eps), (up - down) / (2 * eps)
+
+
+def _geometries(robot):
+    return {
+        "joint_position": JointPositionBounds("jp", robot, ["R_SHOULDER_P", "L_KNEE"],
+                                              margin=0.01),
+        "com_polygon": ComPolygon("com", robot, [[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1],
+                                                 [-0.1, 0.1]]),
+        "cartesian_box": CartesianBox("box", robot, "R_WRIST_Y_S", [-1, -1, 0], [1, 1, 2]),
+        "field_of_view": FieldOfView("fov", robot, "dcamera", [1.0, 0.3, 0.5], 0.8,
+                                     axis=[1, 0, 0]),
+        "distance": CollisionDistance("d", robot, PAIRS, 0.06, drift="numeric"),
+    }
+
+
+@pytest.mark.parametrize("kind", ["joint_position", "com_polygon", "cartesian_box",
+                                  "field_of_view", "distance"])
+def test_position_rows_match_finite_differences(robot, state, kind):
+    """hd = dh/dt = J v and hdd = J vdot + drift, by central differences along the motion."""
+    q, v, a = state
+    geom = _geometries(robot)[kind]
+    r0, hd_fd, hdd_fd = _fd(robot, geom, q, v, a)
+    assert r0.kind is ConstraintKind.POSITION
+    assert r0.J.shape == (geom.n_rows, robot.nv) and r0.h.shape == (geom.n_rows,)
+    scale = 1.0 + np.abs(r0.hd).max()
+    np.testing.assert_allclose(r0.hd, hd_fd, atol=1e-6 * scale)
+    np.testing.assert_allclose(r0.J @ v, r0.hd, atol=1e-12 * scale)
+    scale = 1.0 + np.abs(r0.J @ a + r0.drift).max()
+    np.testing.assert_allclose(r0.J @ a + r0.drift, hdd_fd, atol=2e-5 * scale)
+    assert np.abs(r0.drift).max() > 1e-3 or kind == "joint_position"  # the check is not void
+
+
+@pytest.mark.parametrize("kind", ["joint_velocity", "relative_velocity"])
+def test_velocity_rows_match_finite_differences(robot, state, kind):
+    """VELOCITY kind: dh/dt = J vdot + drift along an accelerated motion."""
+    q, v, a = state
+    geom = (JointVelocityBounds("jv", robot, ["R_SHOULDER_P", "WAIST_Y"])
+            if kind == "joint_velocity" else
+            RelativeVelocity("rv", robot, PAIRS, min_rate=-0.05, max_rate=0.1, drift="numeric"))
+    r0, _, hdot_fd = _fd(robot, geom, q, v, a)
+    assert r0.kind is ConstraintKind.VELOCITY and np.all(np.isnan(r0.hd))
+    scale = 1.0 + np.abs(hdot_fd).max()
+    np.testing.assert_allclose(r0.J @ a + r0.drift, hdot_fd, atol=2e-5 * scale)
+    half = r0.h.size // 2
+    np.testing.assert_allclose(r0.h[:half], r0.value[:half] - r0.bound[:half])
+    np.testing.assert_allclose(r0.h[half:], r0.bound[half:] - r0.value[half:])
+    np.testing.assert_allclose(r0.value[:half], r0.value[half:])
+
+
+def test_witness_point_drift_matches_body_fixed_points(robot, state):
+    """The analytic drift is the exact hdd of the two witness points held in their bodies."""
+    q, v, a = state
+    geom = CollisionDistance("d", robot, PAIRS, 0.06)
+    kin = make_kinematics(robot, q, v)
+    r0 = geom.evaluate(robot, kin, 0.0)
+    for k, (pair, dist) in enumerate(zip(geom.pairs, geom.last_distances, strict=True)):
+        pts = ((pair.body1.joint_id, kin.data.oMi[pair.body1.joint_id].actInv(dist.p1)),
+               (pair.body2.joint_id, kin.data.oMi[pair.body2.joint_id].actInv(dist.p2)))
+
+        def rate(qq, vv, pts=pts):
+            return point_pair_kinematics(robot.model, make_kinematics(robot, qq, vv).data,
+                                         *pts).rate
+
+        m = robot.model
+        up = rate(pin.integrate(m, q, EPS * v + 0.5 * EPS**2 * a), v + EPS * a)
+        down = rate(pin.integrate(m, q, -EPS * v + 0.5 * EPS**2 * a), v - EPS * a)
+        assert r0.J[k] @ a + r0.drift[k] == pytest.approx((up - down) / (2 * EPS), abs=1e-5)
+        assert r0.h[k] == pytest.approx(dist.distance - 0.06)
+
+
+def test_distance_rows_signs_and_numeric_drift(robot, state):
+    q, v, _ = state
+    witness = _rows(robot, CollisionDistance("d", robot, PAIRS, 0.06), q, v)
+    numeric = _rows(robot, CollisionDistance("d", robot, PAIRS, 0.06, drift="numeric"), q, v)
+    np.testing.assert_allclose(witness.J, numeric.J)
+    np.testing.assert_allclose(witness.h, witness.value - 0.06)
+    # both models agree on the normal-acceleration part; they differ by the sliding term only
+    assert np.all(np.abs(witness.drift - numeric.drift) < 1.0)
+
+
+def test_bound_ramp_enters_h_and_hd(robot, state):
+    """A ramping bound: h follows b(t), hd = s (J v - bd), and the ramp ends at the target."""
+    q, v, _ = state
+    geom = CollisionDistance("d", robot, PAIRS[:1], 0.06)
+    geom.bound.set(0.10, 0.02, t=1.0)
+    kin = make_kinematics(robot, q, v)
+    before, mid, after = (geom.evaluate(robot, kin, t) for t in (0.5, 2.0, 4.0))
+    assert mid.bound[0] == pytest.approx(0.08) and mid.bound_rate[0] == pytest.approx(0.02)
+    assert after.bound[0] == pytest.approx(0.10) and after.bound_rate[0] == 0.0
+    assert before.bound[0] == pytest.approx(0.06)
+    assert mid.hd[0] == pytest.approx(before.hd[0] - 0.02)
+    assert mid.h[0] == pytest.approx(before.h[0] - 0.02)
+    jp = JointPositionBounds("jp", robot, ["R_SHOULDER_P"])
+    q_max = robot.limits.q_max[robot.joint_index("R_SHOULDER_P")]
+    jp.bound.set(q_max - 0.5, 0.1, t=0.0, row=1)
+    r = jp.evaluate(robot, kin, 1.0)
+    assert r.bound[1] == pytest.approx(q_max - 0.1)
+    assert r.hd[1] == pytest.approx(-v[6 + robot.joint_index("R_SHOULDER_P")] - 0.1)  # bd < 0
+
+
+def test_bound_ramp_direction_and_validation():
+    b = Bound([1.0, 2.0])
+    b.set(0.0, 0.5, t=0.0, row=0)
+    np.testing.assert_allclose(b.value(1.0), [0.5, 2.0])
+    np.testing.assert_allclose(b.rate(1.0), [-0.5, 0.0])
+    np.testing.assert_allclose(b.value(3.0), [0.0, 2.0])
+    np.testing.assert_allclose(b.rate(3.0), [0.0, 0.0])
+    with pytest.raises(ConstraintDefinitionError):
+        b.set(1.0, -1.0, t=0.0)
+
+
+def test_joint_position_defaults_and_margin(robot):
+    g = JointPositionBounds("jp", robot, ["L_KNEE"], margin=0.1)
+    i = robot.joint_index("L_KNEE")
+    np.testing.assert_allclose(g.bound.value(0.0), [robot.limits.q_min[i] + 0.1,
+                                                    robot.limits.q_max[i] - 0.1])
+
+
+def test_com_polygon_orientation_and_inside(robot, state):
+    q, v, _ = state
+    square = [[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]]
+    ccw = _rows(robot, ComPolygon("a", robot, square), q, v)
+    cw = _rows(robot, ComPolygon("b", robot, square[::-1]), q, v)
+    np.testing.assert_allclose(np.sort(ccw.h), np.sort(cw.h))
+    kin = make_kinematics(robot, q, v)
+    c = kin.data.com[0][:2]
+    np.testing.assert_allclose(np.sort(ccw.h), np.sort([c[0] + 0.1, 0.1 - c[0], c[1] + 0.1,
+                                                        0.1 - c[1]]))
+
+
+def test_field_of_view_angle(robot, state):
+    q, v, _ = state
+    kin = make_kinematics(robot, q, v)
+    M = kin.data.oMf[robot.frame_id("dcamera")]
+    target = M.translation + M.rotation @ np.array([1.0, np.tan(0.3), 0.0])
+    r = FieldOfView("fov", robot, "dcamera", target, 0.5, axis=[1, 0, 0]).evaluate(robot, kin, 0)
+    assert r.value[0] == pytest.approx(0.3) and r.h[0] == pytest.approx(0.2)
+
+
+def test_registry_and_from_config(robot):
+    assert set(GEOMETRIES) == {"joint_position", "joint_velocity", "distance", "com_polygon",
+                               "cartesian_box", "relative_velocity", "field_of_view"}
+    cfgs = {
+        "joint_position": {"joints": ["L_SHOULDER_R", "L_SHOULDER_P"], "margin": 0.02},
+        "joint_velocity": {"joints": ["R_ELBOW_P"], "scale": 0.5},
+        "distance": {"type": "distance", "pairs": PAIRS, "delta_min": 0.06},
+        "com_polygon": {"vertices": [[0, 0], [0.1, 0], [0, 0.1]], "margin": 0.005},
+        "cartesian_box": {"frame": "R_WRIST_Y_S", "lower": [0, -1], "upper": [1, 1],
+                          "axes": "xz"},
+        "relative_velocity": {"pairs": PAIRS[:1], "min_rate": -0.05},
+        "field_of_view": {"frame": "dcamera", "target": [1, 0, 1], "half_angle": 0.5,
+                          "axis": [1, 0, 0]},
+    }
+    kin = make_kinematics(robot, robot.q_reference, np.zeros(robot.nv))
+    for kind, cfg in cfgs.items():
+        g = GEOMETRIES[kind].from_config(kind, robot, cfg)
+        r = g.evaluate(robot, kin, 0.0)
+        assert r.h.shape == (g.n_rows,) and r.J.shape == (g.n_rows, robot.nv)
+        assert len(r.row_names) == g.n_rows and g.geometry_name == kind
+
+
+@pytest.mark.parametrize("kind, cfg, field", [
+    ("joint_position", {"joints": ["NOPE"]}, "jp.joints"),
+    ("joint_position", {"joints": ["L_KNEE"], "margin": -0.1}, "jp.margin"),
+    ("joint_position", {"joints": ["L_KNEE"], "margin": 2.0}, "jp.margin"),
+    ("joint_position", {"joints": "L_KNEE"}, "jp.joints"),
+    ("joint_position", {"joints": ["L_KNEE"], "bogus": 1}, "jp.bogus"),
+    ("joint_velocity", {"joints": ["L_KNEE"], "v_max": -1.0}, "jp.v_max"),
+    ("joint_velocity", {"joints": ["L_KNEE"], "scale": 1.5}, "jp.scale"),
+    ("distance", {"pairs": [["WAIST_R_S", "ELBOW"]], "delta_min": 0.06}, "jp.pairs[0]"),
+    ("distance", {"pairs": PAIRS}, "jp.delta_min"),
+    ("distance", {"pairs": PAIRS, "delta_min": 0.06, "shape": "mesh"}, "jp.shape"),
+    ("distance", {"pairs": PAIRS, "delta_min": 0.06, "drift": "exact"}, "jp.drift"),
+    ("com_polygon", {"vertices": [[0, 0], [1, 0]]}, "jp.vertices"),
+    ("com_polygon", {"vertices": [[0, 0], [1, 1], [1, 0], [0, 1]]}, "jp.vertices"),
+    ("cartesian_box", {"frame": "NOPE", "lower": [0, 0, 0], "upper": [1, 1, 1]}, "jp.frame"),
+    ("cartesian_box", {"frame": "R_WRIST_Y_S", "lower": [0, 0, 0], "upper": [1, 0, 1]},
+     "jp.upper"),
+    ("cartesian_box", {"frame": "R_WRIST_Y_S", "lower": [0, 0], "upper": [1, 1, 1]},
+     "jp.lower"),
+    ("relative_velocity", {"pairs": PAIRS, "min_rate": 0.1, "max_rate": 0.05}, "jp.max_rate"),
+    ("field_of_view", {"frame": "dcamera", "target": [1, 0, 0], "half_angle": 4.0},
+     "jp.half_angle"),
+    ("field_of_view", {"frame": "dcamera", "target": [1, 0, 0], "half_angle": 0.5,
+                       "axis": [0, 0, 0]}, "jp.axis"),
+])
+def test_config_errors_name_the_field(robot, kind, cfg, field):
+    with pytest.raises(ConstraintDefinitionError) as err:
+        GEOMETRIES[kind].from_config("jp", robot, cfg)
+    assert err.value.parameter == field
+
+
+def test_shared_hulls(robot):
+    a = CollisionDistance("a", robot, PAIRS, 0.06)
+    b = RelativeVelocity("b", robot, PAIRS)
+    assert a.pairs[0].body1 is b.pairs[0].body1 is collision_bodies(robot).body("WAIST_R_S")

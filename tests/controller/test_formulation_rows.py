@@ -1,0 +1,184 @@
+"""Formulations: eq. 27 gains, ODE (24) solutions from the activation state, switching rules."""
+
+import numpy as np
+import pytest
+
+from controller_pkg.constraints import ConstraintKind, ConstraintRows
+from controller_pkg.errors import ConstraintDefinitionError
+from controller_pkg.formulations import (
+    FORMULATIONS,
+    AdaptiveGains,
+    VelocityDamper,
+    Viability,
+    activation_gains,
+)
+
+DT = 0.005
+
+
+def rows(h, hd, drift=0.0, kind=ConstraintKind.POSITION):
+    h = np.atleast_1d(np.asarray(h, dtype=float))
+    m = h.size
+    return ConstraintRows(kind, h, np.broadcast_to(np.asarray(hd, float), (m,)).copy(),
+                          np.ones((m, 1)), np.full(m, drift), h.copy(), np.zeros(m),
+                          np.zeros(m), tuple(f"r{i}" for i in range(m)))
+
+
+def ode_solution(h0, hd0, kp, kv, t):
+    """Closed form of y'' + Kv y' + Kp y = 0 from (h0, hd0) (the paper's III-C)."""
+    disc = kv**2 - 4 * kp
+    if disc > 1e-9 * kv**2:
+        l1, l2 = (-kv + np.sqrt(disc)) / 2, (-kv - np.sqrt(disc)) / 2
+        r = hd0 / h0
+        return h0 * ((l2 - r) / (l2 - l1) * np.exp(l1 * t) + (r - l1) / (l2 - l1) * np.exp(l2 * t))
+    lam = -kv / 2
+    return h0 * (1 + t * (hd0 / h0 - lam)) * np.exp(lam * t)
+
+
+@pytest.mark.parametrize("xi", [1.0, 1.2, 2.0])
+def test_activation_gains_are_eq27_and_ode_stays_positive(xi):
+    h0, hd0 = np.array([0.04, 0.03, 0.01]), np.array([-0.5, -0.1, -0.2])
+    kp, kv = activation_gains(h0, hd0, h_d=0.04, xi=xi, rate_min=1.0)
+    expected_kv = -2 * (hd0 / h0) / (1 + np.sqrt(1 - xi**-2))
+    np.testing.assert_allclose(kv, expected_kv)
+    np.testing.assert_allclose(kp, (expected_kv / (2 * xi)) ** 2)
+    np.testing.assert_allclose(kv, 2 * xi * np.sqrt(kp))
+    t = np.linspace(0, 5, 2001)
+    for i in range(3):
+        # lambda_2 equals the activation slope: the state is on the borderline eigenvector
+        l2 = -0.5 * kv[i] * (1 + np.sqrt(1 - xi**-2))
+        assert l2 == pytest.approx(hd0[i] / h0[i])
+        y = ode_solution(h0[i], hd0[i], kp[i], kv[i], t)
+        assert y.min() >= 0.0 and y[-1] < 0.05 * h0[i]
+        # a faster activation speed with the same gains would overshoot: the gains are tight
+        y_fast = ode_solution(h0[i], 1.5 * hd0[i], kp[i], kv[i], t)
+        assert y_fast.min() < 0.0
+
+
+def test_slow_or_receding_activation_uses_rate_min_and_stays_viable():
+    h0 = np.array([0.04, 0.04, 0.04])
+    hd0 = np.array([-0.001, 0.0, 0.3])  # creeping, at rest, moving away
+    kp, kv = activation_gains(h0, hd0, h_d=0.04, xi=1.2, rate_min=2.0)
+    expected_kv = 2 * 2.0 / (1 + np.sqrt(1 - 1.2**-2))
+    np.testing.assert_allclose(kv, expected_kv)
+    t = np.linspace(0, 10, 4001)
+    for i in range(3):
+        assert ode_solution(h0[i], hd0[i], kp[i], kv[i], t).min() > 0.0
+
+
+def test_violated_activation_recovers():
+    """h0 < 0 (Fig. 6): finite moderate gains, and the saturated ODI drives h back up to 0."""
+    form = AdaptiveGains(0.04, xi=1.2)
+    h, hd = -0.01, -0.1
+    out = form.rows(rows(h, hd), DT)
+    kp0, kv0 = form.gains
+    assert out.active[0] and np.isfinite(out.lower[0])
+    assert kv0[0] == pytest.approx(2 * (0.1 / 0.04) / (1 + np.sqrt(1 - 1.2**-2)))
+    h_min = h
+    for _ in range(3000):  # 15 s; the task pushes towards the bound: the row saturates
+        hdd = form.rows(rows(h, hd), DT).lower[0]
+        hd += hdd * DT
+        h += hd * DT
+        h_min = min(h_min, h)
+    # moderate gains: it stops 13 mm deeper, then converges back to the bound
+    assert -0.03 < h_min < -0.01 and -1e-4 < h < 1e-3 and abs(hd) < 1e-3
+
+
+def test_adaptive_rows_latch_and_reset():
+    form = AdaptiveGains(0.04, xi=1.2, phi_p=10.0, phi_v=5.0)
+    out = form.rows(rows([0.05, 0.04], [-0.3, -0.2]), DT)
+    assert list(out.active) == [False, True] and out.lower[0] == -np.inf
+    kp0, kv0 = form.gains
+    exp_kp, exp_kv = activation_gains(np.array([0.04]), np.array([-0.2]), 0.04, 1.2, 1.0)
+    assert kv0[1] == pytest.approx(exp_kv[0]) and kp0[0] == 0.0
+    # deeper and faster: gains are not recomputed, only the nonlinear factors grow (eqs. 28-29)
+    out = form.rows(rows([0.05, 0.02], [-0.3, -0.5], drift=0.7), DT)
+    assert out.kp[1] == pytest.approx(kp0[1] * (1 + 10.0 * 0.02))
+    assert out.kv[1] == pytest.approx(kv0[1] * (1 + 5.0 * 0.02))
+    assert out.lower[1] == pytest.approx(-out.kv[1] * -0.5 - out.kp[1] * 0.02 - 0.7)
+    form.rows(rows([0.05, 0.045], [0.0, 0.1]), DT)  # leaves the margin: reset
+    assert form.gains[1][1] == 0.0
+    form.rows(rows([0.05, 0.03], [0.0, -0.6]), DT)
+    assert form.gains[1][1] == pytest.approx(activation_gains(
+        np.array([0.03]), np.array([-0.6]), 0.04, 1.2, 1.0)[1][0])
+    form.reset()
+    assert form.gains[0].size == 0
+
+
+def test_nonlinear_gains_closed_loop_stays_positive():
+    """Double integrator pushed into the bound: the saturated ODI never crosses h = 0."""
+    for hd0 in (-0.05, -0.5, -2.0):
+        form = AdaptiveGains(0.04)
+        h, hd = 0.06, hd0
+        h_min = h
+        for _ in range(2000):
+            out = form.rows(rows(h, hd), DT)
+            hdd = out.lower[0] if out.active[0] else -50.0
+            hd += hdd * DT
+            h += hd * DT
+            h_min = min(h_min, h)
+        assert 0.0 <= h_min and h < 0.005
+
+
+def test_velocity_damper_rows():
+    form = VelocityDamper(0.1, alpha=5.0)
+    out = form.rows(rows([0.2, 0.05], [-1.0, -1.0], drift=0.3), DT)
+    assert list(out.active) == [False, True]
+    assert out.kp[1] == pytest.approx(5.0 / DT) and out.kv[1] == pytest.approx(1 / DT)
+    assert out.lower[1] == pytest.approx(1.0 / DT - 5.0 / DT * 0.05 - 0.3)
+    assert VelocityDamper(always_active=True).rows(rows([5.0], [0.0]), DT).active[0]
+
+
+def test_viability_rows_and_switching():
+    form = Viability(0.04)
+    out = form.rows(rows([0.04], [0.0]), DT)
+    assert not out.active[0]  # at rest inside the margin: waits for hd < 0
+    out = form.rows(rows([0.03], [-0.4]), DT)
+    assert out.active[0] and form.hdd_const[0] == pytest.approx(0.4**2 / (2 * 0.04))
+    alpha = 2 * form.hdd_const[0]
+    assert out.lower[0] == pytest.approx(-(-0.4 + np.sqrt(alpha * 0.03)) / DT)
+    out = form.rows(rows([-0.001], [-0.1]), DT)  # past the bound: stop branch
+    assert out.lower[0] == pytest.approx(0.1 / DT)
+    assert form.hdd_const[0] == pytest.approx(0.4**2 / (2 * 0.04))  # not recomputed
+    form.rows(rows([0.05], [0.1]), DT)
+    assert form.hdd_const[0] == 0.0
+
+
+@pytest.mark.parametrize("form, gamma", [(AdaptiveGains(0.04), 10.0),
+                                         (AdaptiveGains(0.04, gamma=200.0), 200.0),
+                                         (VelocityDamper(0.04), 1 / DT),
+                                         (Viability(0.04), 1 / DT)])
+def test_velocity_kind_uses_eq23(form, gamma):
+    c = rows([0.02, -0.01], np.nan, drift=0.5, kind=ConstraintKind.VELOCITY)
+    out = form.rows(c, DT)
+    assert out.active.all()
+    np.testing.assert_allclose(out.lower, -gamma * c.h - 0.5)
+    np.testing.assert_allclose(out.kv, gamma)
+
+
+def test_registry_and_config():
+    assert set(FORMULATIONS) == {"adaptive_gains", "velocity_damper", "viability"}
+    a = FORMULATIONS["adaptive_gains"].from_config({"type": "adaptive_gains", "h_d": 0.04})
+    assert a.phi_p == pytest.approx(0.5 / 0.04) and a.xi == 1.2 and a.gamma == 10.0
+    d = FORMULATIONS["velocity_damper"].from_config({"always_active": True, "alpha": 2})
+    assert d.always_active and d.alpha == 2.0
+    assert FORMULATIONS["viability"].from_config({"h_d": 0.1}).h_d == 0.1
+
+
+@pytest.mark.parametrize("kind, cfg, field", [
+    ("adaptive_gains", {}, "f.h_d"),
+    ("adaptive_gains", {"h_d": 0.04, "xi": 0.9}, "f.xi"),
+    ("adaptive_gains", {"h_d": -1.0}, "f.h_d"),
+    ("adaptive_gains", {"h_d": 0.04, "phi_p": -1}, "f.phi_p"),
+    ("adaptive_gains", {"h_d": 0.04, "gamma": 0}, "f.gamma"),
+    ("adaptive_gains", {"h_d": 0.04, "rate_min": "x"}, "f.rate_min"),
+    ("adaptive_gains", {"h_d": 0.04, "kp": 3}, "f.kp"),
+    ("velocity_damper", {"alpha": 1.0}, "f.h_d"),
+    ("velocity_damper", {"h_d": 0.1, "alpha": 0.0}, "f.alpha"),
+    ("velocity_damper", {"h_d": 0.1, "always_active": "yes"}, "f.always_active"),
+    ("viability", {"h_d": float("nan")}, "f.h_d"),
+])
+def test_config_errors_name_the_field(kind, cfg, field):
+    with pytest.raises(ConstraintDefinitionError) as err:
+        FORMULATIONS[kind].from_config(cfg, name="f")
+    assert err.value.parameter == field
