@@ -25,6 +25,10 @@ setup(
         "console_scripts": [
             "constraint_talker = controller_pkg.ros.constraint_talker:main",
             "constraint_listener = controller_pkg.ros.constraint_listener:main",
+            "qp_controller = controller_pkg.ros.qp_controller:main",
+            "mcap_recorder = controller_pkg.ros.mcap_recorder:main",
+            "bag_replay = controller_pkg.ros.bag_replay:main",
+            "mcap_recover = controller_pkg.recording.recover:main",
         ],
     },
 )
