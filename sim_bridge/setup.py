@@ -22,6 +22,8 @@ setup(
     description="MuJoCo simulator of the robot as a ROS 2 node.",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [],
+        "console_scripts": [
+            "sim_bridge = sim_bridge.sim_bridge_node:main",
+        ],
     },
 )

@@ -1,0 +1,370 @@
+"""Node ``qp_controller``: the closed-loop QP controller over DDS, thin over the library.
+
+Each /joint_states message runs one control cycle: estimate (with the latest /imu), build and
+solve the QP, publish /joint_commands stamped with the state's stamp (so a lockstep simulator
+matches it), /controller/constraints, /controller/status and /controller/estimated_base.
+A failed cycle (bad sensor data, QP failure) holds the last valid command, is counted and
+reported, and the next cycle tries again.
+
+Run: ``qp_controller --ros-args --params-file controller_pkg/config/qp_controller.yaml``
+"""
+
+import sys
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PointStamped, PoseStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Imu, JointState
+
+from constraint_msgs.msg import BoundCommand, ConstraintStateArray, ControllerStatus
+from controller_pkg.config import build_controller
+from controller_pkg.errors import ControllerError
+from controller_pkg.robot_model import JVRC1_FINGER_JOINTS, RobotModel
+from controller_pkg.ros import conversions as conv
+from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, unflatten
+
+#: Controller configuration used when the params file has no ``tasks``: stand and hold both
+#: hands where they are (their targets come by topic).
+DEFAULT_TASKS = {
+    "posture": {"type": "posture", "kp": 10.0, "weight": 1.0},
+    "right_hand": {"type": "frame_position", "frame": "r_wrist", "kp": 50.0, "weight": 100.0},
+}
+
+#: Task gains that may change at run time (``-p`` / parameter services); others are read-only.
+RUNTIME_TASK_FIELDS = ("kp", "kd", "weight")
+
+
+class QpControllerNode(Node):
+    """The controller node. See the module docstring; parameters are documented in the README."""
+
+    def __init__(self, **kwargs):
+        super().__init__("qp_controller", **kwargs)
+        self._declare_node_parameters()
+        robot = self._load_robot()
+        self.config = self._controller_config()
+        # Raises ConfigurationError naming the parameter: main() reports it and exits.
+        self.controller = build_controller(self.config, robot)
+        self.robot = robot
+        self.tasks = {t.name: t for t in self.controller.builder.tasks}
+        self.constraints = {p.name: p for p in self.controller.builder.constraints}
+        self.joint_order = conv.JointOrder(robot.joint_names)
+        self.dt = self.controller.dt
+
+        self.imu = None
+        self.t = 0.0
+        self.cycles = 0
+        self.qp_failures = 0
+        self.missed_deadlines = 0
+        self.rejected = 0
+        self.last_q_measured = None
+        self.last_error = ""
+        self.last_stamp = None
+        self.last_answer = None
+
+        self.pub_cmd = self.create_publisher(JointState, "/joint_commands", 10)
+        self.pub_constraints = self.create_publisher(
+            ConstraintStateArray, "/controller/constraints", 10)
+        self.pub_status = self.create_publisher(ControllerStatus, "/controller/status", 10)
+        self.pub_base = self.create_publisher(Odometry, "/controller/estimated_base", 10)
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.create_subscription(JointState, "/joint_states", self.on_joint_states, reliable)
+        self.create_subscription(Imu, "/imu", self.on_imu, reliable)
+        self.create_subscription(BoundCommand, "/controller/bounds", self.on_bound, 10)
+        for name, task in self.tasks.items():
+            self._subscribe_target(name, task)
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.get_logger().info(
+            f"qp_controller ready: {len(self.tasks)} tasks ({', '.join(self.tasks)}), "
+            f"{len(self.constraints)} constraints ({', '.join(self.constraints) or 'none'}), "
+            f"dt {self.dt * 1e3:.1f} ms"
+        )
+
+    # ----------------------------------------------------------------------------- parameters
+    def _declare_node_parameters(self):
+        def desc(text, low=None, high=None, read_only=True):
+            d = ParameterDescriptor(description=text, read_only=read_only)
+            if low is not None:
+                d.floating_point_range = [FloatingPointRange(from_value=low, to_value=high)]
+            return d
+
+        self.declare_parameter("robot.urdf_path", "", desc("URDF of the robot; empty: JVRC-1"))
+        self.declare_parameter("robot.package_dirs", [""],
+                               desc("folders resolving package:// mesh paths"))
+        self.declare_parameter("robot.locked_joints", list(JVRC1_FINGER_JOINTS),
+                               desc("joints removed from the model (default: JVRC-1 fingers)"))
+        self.declare_parameter("robot.imu_frame", "gsensor", desc("frame of the IMU"))
+        self.declare_parameter("targets.max_distance", 1.5, desc(
+            "targets farther than this from the estimated base are rejected [m]", 0.05, 10.0,
+            read_only=False))
+        self.declare_parameter("publish_constraints", True, desc(
+            "publish /controller/constraints every cycle", read_only=False))
+        self.declare_parameter("log_throttle", 1.0, desc(
+            "minimum time between two identical warnings [s]", 0.0, 60.0, read_only=False))
+        for name in ("targets.max_distance", "log_throttle"):
+            value = self.get_parameter(name).value
+            rng = self.describe_parameter(name).floating_point_range[0]
+            if not rng.from_value <= value <= rng.to_value:
+                raise ValueError(f"parameter {name}={value} out of range "
+                                 f"[{rng.from_value}, {rng.to_value}]")
+
+    def _load_robot(self) -> RobotModel:
+        urdf = self.get_parameter("robot.urdf_path").value
+        locked = [j for j in self.get_parameter("robot.locked_joints").value if j]
+        if not urdf:
+            return RobotModel.jvrc1(locked_joints=locked)
+        dirs = [d for d in self.get_parameter("robot.package_dirs").value if d]
+        return RobotModel(urdf, dirs, locked,
+                          imu_frame=self.get_parameter("robot.imu_frame").value)
+
+    def _controller_config(self) -> dict:
+        """The library's config dict from every parameter under a config prefix."""
+        overrides = {
+            name: p.value for name, p in self._parameter_overrides.items()
+            if name.split(".")[0] in CONFIG_PREFIXES
+        }
+        for name, value in overrides.items():
+            self.declare_parameter(name, value, ParameterDescriptor(
+                description="controller configuration (see README)", dynamic_typing=True,
+            ))
+        config = unflatten(overrides)
+        if "tasks" not in config:
+            config["tasks"] = DEFAULT_TASKS
+        return config
+
+    def on_set_parameters(self, params) -> SetParametersResult:
+        """Accept run-time changes of task gains and node options; reject everything else."""
+        for p in params:
+            parts = p.name.split(".")
+            if parts[0] == "tasks" and len(parts) == 3 and parts[2] in RUNTIME_TASK_FIELDS:
+                reason = self._set_task_gain(parts[1], parts[2], p.value)
+            elif p.name in ("targets.max_distance", "log_throttle"):
+                rng = self.describe_parameter(p.name).floating_point_range[0]
+                ok = isinstance(p.value, float) and rng.from_value <= p.value <= rng.to_value
+                reason = "" if ok else (f"{p.name}={p.value!r} out of range "
+                                        f"[{rng.from_value}, {rng.to_value}]")
+            elif p.name == "publish_constraints":
+                reason = "" if isinstance(p.value, bool) else f"{p.name} must be a bool"
+            elif p.name.split(".")[0] in CONFIG_PREFIXES or p.name.startswith("robot."):
+                reason = f"{p.name} is read-only at run time; restart the node to change it"
+            else:
+                reason = ""
+            if reason:
+                self.get_logger().warning(f"parameter rejected: {reason}")
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _set_task_gain(self, task_name: str, field: str, value) -> str:
+        task = self.tasks.get(task_name)
+        if task is None:
+            return f"unknown task '{task_name}'; tasks: {', '.join(self.tasks)}"
+        kp, kd, weight = task.kp.copy(), task.kd.copy(), task.weight.copy()
+        try:
+            if field == "weight":
+                task.set_weight(value)
+            elif field == "kp":
+                task.set_gains(value, None)
+            else:
+                task.set_gains(task.kp, value)
+        except (ControllerError, TypeError, ValueError) as exc:
+            task.kp, task.kd, task.weight = kp, kd, weight
+            return f"tasks.{task_name}.{field}: {exc}"
+        return ""
+
+    # ------------------------------------------------------------------------------- inputs
+    def _warn(self, text: str):
+        self.rejected += 1
+        self.last_error = text
+        self.get_logger().warning(
+            text, throttle_duration_sec=self.get_parameter("log_throttle").value)
+
+    def on_imu(self, msg: Imu):
+        """Keep the latest IMU reading (checked)."""
+        try:
+            self.imu = conv.imu_reading(msg)
+        except conv.MessageError as exc:
+            self._warn(f"imu rejected: {exc}")
+
+    def _subscribe_target(self, name: str, task):
+        topic = f"/controller/targets/{name}"
+        kind = task.task_name
+        if kind in ("frame_position", "com"):
+            self.create_subscription(PointStamped, topic,
+                                     lambda m, t=task: self.on_point_target(t, m), 10)
+        elif kind == "frame_orientation":
+            self.create_subscription(PoseStamped, topic,
+                                     lambda m, t=task: self.on_orientation_target(t, m), 10)
+        elif kind == "posture":
+            self.create_subscription(JointState, topic,
+                                     lambda m, t=task: self.on_posture_target(t, m), 10)
+
+    def _check_frame(self, task, frame_id: str) -> bool:
+        if frame_id not in ("", "world"):
+            self._warn(f"target for '{task.name}' rejected: unknown frame '{frame_id}' "
+                       "(targets are expressed in 'world')")
+            return False
+        return True
+
+    def on_point_target(self, task, msg: PointStamped):
+        """A new position set-point for a frame-position or CoM task."""
+        if not self._check_frame(task, msg.header.frame_id):
+            return
+        p = np.array([msg.point.x, msg.point.y, msg.point.z])
+        if not np.all(np.isfinite(p)):
+            self._warn(f"target for '{task.name}' rejected: point is NaN/Inf")
+            return
+        base = self.controller.kin.q[0:3]
+        reach = self.get_parameter("targets.max_distance").value
+        dist = float(np.linalg.norm(p - base))
+        if dist > reach:
+            self._warn(f"target for '{task.name}' rejected: point {p.round(3).tolist()} is "
+                       f"{dist:.2f} m from the base, beyond targets.max_distance {reach} m")
+            return
+        self._apply_target(task, p)
+
+    def on_orientation_target(self, task, msg: PoseStamped):
+        """A new orientation set-point (the pose's orientation) for a frame-orientation task."""
+        if not self._check_frame(task, msg.header.frame_id):
+            return
+        o = msg.pose.orientation
+        quat = np.array([o.x, o.y, o.z, o.w])
+        if not np.all(np.isfinite(quat)) or abs(np.linalg.norm(quat) - 1.0) > 1e-3:
+            self._warn(f"target for '{task.name}' rejected: orientation is not a unit quaternion")
+            return
+        self._apply_target(task, quat)
+
+    def on_posture_target(self, task, msg: JointState):
+        """New joint targets by name for the posture task (joints not named keep theirs)."""
+        target = dict(zip(msg.name, msg.position, strict=False))
+        unknown = [n for n in target if n not in self.robot.joint_names]
+        if unknown or len(msg.name) != len(msg.position):
+            self._warn(f"posture target rejected: unknown joints {unknown[:5]} or "
+                       f"{len(msg.position)} positions for {len(msg.name)} names")
+            return
+        self._apply_target(task, target)
+
+    def _apply_target(self, task, target):
+        try:
+            task.set_target(target)
+        except ControllerError as exc:
+            self._warn(f"target for '{task.name}' rejected: {exc}")
+            return
+        self.get_logger().info(f"new target for '{task.name}'")
+
+    def on_bound(self, msg: BoundCommand):
+        """Move a constraint's bound (a step, or a ramp at ``rate``)."""
+        pair = self.constraints.get(msg.constraint_name)
+        if pair is None:
+            self._warn(f"bound command rejected: unknown constraint '{msg.constraint_name}'; "
+                       f"constraints: {', '.join(self.constraints) or 'none'}")
+            return
+        try:
+            pair.geometry.bound.set(msg.bound, msg.rate, self.t, msg.row)
+        except ControllerError as exc:
+            self._warn(f"bound command rejected: {exc}")
+            return
+        self.get_logger().info(
+            f"bound of '{msg.constraint_name}' row {msg.row} -> {msg.bound} (rate {msg.rate})")
+
+    # -------------------------------------------------------------------------- control cycle
+    def on_joint_states(self, msg: JointState):
+        """One control cycle, answering this state (same stamp)."""
+        t_start = time.perf_counter()
+        stamp = msg.header.stamp
+        key = (stamp.sec, stamp.nanosec)
+        if key == self.last_stamp:
+            # The same state again (a lockstep sim re-publishes until answered): same answer.
+            if self.last_answer is not None:
+                self.pub_cmd.publish(self.last_answer)
+            return
+        if self.last_stamp is not None and key < self.last_stamp:
+            self._warn(f"joint_states rejected: stamp {key} older than the last {self.last_stamp}")
+            return
+        self.last_stamp = key
+        try:
+            q_meas = self.joint_order.positions(msg)
+        except conv.MessageError as exc:
+            self._warn(f"joint_states rejected: {exc}")
+            self._publish_hold(stamp, "bad joint_states")
+            return
+        self.t = stamp.sec + 1e-9 * stamp.nanosec
+        self.last_q_measured = q_meas
+        self.cycles += 1
+        if self.imu is None:
+            self._publish_hold(stamp, "waiting for /imu")
+            return
+        try:
+            result = self.controller.step(self.t, q_meas, self.imu)
+        except ControllerError as exc:
+            self.qp_failures += 1
+            self.controller.hold()
+            self._warn(f"control cycle {self.cycles} failed, holding the last command: {exc}")
+            self._publish_hold(stamp, str(exc))
+            return
+        self._answer(conv.joint_command(stamp, result.command))
+        if self.get_parameter("publish_constraints").value:
+            self.pub_constraints.publish(conv.constraint_states(stamp, result.constraints))
+        self.pub_base.publish(conv.estimated_base(stamp, result.state.q, result.state.v))
+        total = time.perf_counter() - t_start
+        if total > self.dt:
+            self.missed_deadlines += 1
+        self._publish_status(stamp, conv.status_code(result.qp_status), result.qp_status,
+                             result.qp_iterations, result.times, total)
+
+    def _answer(self, msg: JointState):
+        self.last_answer = msg
+        self.pub_cmd.publish(msg)
+
+    def _publish_hold(self, stamp, reason: str):
+        """Answer the state with the last valid command (or the measured posture)."""
+        last = self.controller.last_command
+        if last is not None:
+            self._answer(conv.joint_command(stamp, last))
+        elif self.last_q_measured is not None:
+            self._answer(conv.hold_command(stamp, self.robot.joint_names, self.last_q_measured))
+        code = ControllerStatus.QP_NOT_RUN if "waiting" in reason else ControllerStatus.QP_ERROR
+        self._publish_status(stamp, code, reason, 0, None, 0.0)
+
+    def _publish_status(self, stamp, code, text, iterations, times, total):
+        msg = ControllerStatus(
+            qp_status=code, qp_status_text=text[:200], iterations=int(iterations),
+            qp_failures=self.qp_failures, missed_deadlines=self.missed_deadlines,
+            cycle_count=self.cycles, total_time_us=total * 1e6,
+        )
+        if times is not None:
+            msg.estimate_time_us = times.estimate * 1e6
+            msg.build_time_us = (times.kinematics + times.assembly) * 1e6
+            msg.solve_time_us = times.solve * 1e6
+        msg.header.stamp = stamp
+        self.pub_status.publish(msg)
+
+
+def main(args=None):
+    """Console script entry point: a bad params file fails here with the parameter named."""
+    rclpy.init(args=args)
+    try:
+        node = QpControllerNode()
+    except (ControllerError, ValueError) as exc:
+        print(f"qp_controller: invalid configuration: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

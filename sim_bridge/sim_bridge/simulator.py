@@ -1,0 +1,409 @@
+r"""The simulated robot, without ROS: physics, joint servos, sensors with flaws, ground truth.
+
+One control period (``control_period = physics_steps * timestep``) is one call of
+:meth:`Simulator.advance`: the command in effect (after the optional actuation delay) is held
+for ``physics_steps`` MuJoCo steps, during which every joint servo applies
+
+.. math:: \tau = \mathrm{clip}(k_p (q^* - q) + k_v (\dot q^* - \dot q),\ \pm\tau_{max})
+
+at every physics step. The sensors are read at the end of the period, as a real robot's drivers
+would sample them: quantized noisy encoders (no velocity unless asked for), an IMU (orientation,
+gyro, accelerometer with white noise). Ground truth (true base and joints) is separate and meant
+for evaluation only.
+
+Sample times are integer nanoseconds (``time_ns``), so a controller can answer state k by
+stamping its command with exactly the state's stamp.
+"""
+
+from collections import deque
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from sim_bridge.errors import CommandRejected, SimulatorConfigurationError
+from sim_bridge.mujoco_model import AnkleCompliance, ModelOptions, build_mujoco_model
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """Sensor flaws; every value 0 means a perfect sensor.
+
+    Attributes:
+        encoder_resolution: encoder quantization step in [rad] (e.g. 2*pi / 2**18).
+        encoder_noise_std: white noise on encoder positions in [rad], added before quantization.
+        velocity_noise_std: white noise on reported joint velocities in [rad/s].
+        imu_orientation_std: orientation noise, std of a random small rotation in [rad].
+        imu_gyro_std: gyro white noise in [rad/s].
+        imu_accel_std: accelerometer white noise in [m/s^2].
+    """
+
+    encoder_resolution: float = 0.0
+    encoder_noise_std: float = 0.0
+    velocity_noise_std: float = 0.0
+    imu_orientation_std: float = 0.0
+    imu_gyro_std: float = 0.0
+    imu_accel_std: float = 0.0
+
+
+@dataclass(frozen=True)
+class SimulatorConfig:
+    """Configuration of the simulated robot (the node fills it from its parameters).
+
+    Attributes:
+        physics_rate: physics steps per second in [Hz].
+        control_rate: control periods per second in [Hz]; must divide ``physics_rate``.
+        kp: servo stiffness per joint in [Nm/rad], shape (n,), RobotModel joint order.
+        kv: servo damping per joint in [Nms/rad], shape (n,).
+        armature: reflected rotor inertia per joint in [kg m^2], shape (n,).
+        initial_posture: joint positions in [rad] by name; joints not listed at 0.
+        settle_time: sim time in [s] spent holding the initial posture before state 0.
+        actuation_delay: control periods between a command's arrival and its application.
+        max_command_step: largest accepted |q*_new - q*_last| per joint in [rad] (0: no check).
+        noise: sensor flaws.
+        seed: seed of the noise generator (None: from the OS).
+        foot_joints: joints whose child bodies are the feet.
+        sole_thickness: sole contact box thickness in [m].
+        friction: sole/floor friction coefficient.
+        ankle_compliance: series ankle spring-dampers, or None.
+        collision_meshes: add the (non-colliding) collision meshes to the MuJoCo model.
+        integrator: MuJoCo integrator, "implicitfast" or "euler".
+    """
+
+    kp: np.ndarray
+    kv: np.ndarray
+    armature: np.ndarray
+    physics_rate: float = 1000.0
+    control_rate: float = 200.0
+    initial_posture: Mapping[str, float] | None = None
+    settle_time: float = 1.0
+    actuation_delay: int = 0
+    max_command_step: float = 0.1
+    noise: SensorNoise = field(default_factory=SensorNoise)
+    seed: int | None = 0
+    foot_joints: tuple[str, ...] = ("L_ANKLE_P", "R_ANKLE_P")
+    sole_thickness: float = 0.01
+    friction: float = 1.0
+    ankle_compliance: AnkleCompliance | None = None
+    collision_meshes: bool = True
+    integrator: str = "implicitfast"
+
+
+@dataclass(frozen=True)
+class JointReading:
+    """What the encoders report.
+
+    Attributes:
+        position: encoder positions in [rad], shape (n,).
+        velocity: joint velocities in [rad/s], shape (n,), or None (not sensed).
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class ImuReading:
+    """What the IMU reports, in the IMU frame.
+
+    Attributes:
+        orientation_xyzw: orientation of the IMU frame in the world, quaternion xyzw, shape (4,).
+        angular_velocity: gyro in [rad/s], shape (3,).
+        linear_acceleration: accelerometer (specific force, +g when at rest) in [m/s^2],
+            shape (3,).
+    """
+
+    orientation_xyzw: np.ndarray
+    angular_velocity: np.ndarray
+    linear_acceleration: np.ndarray
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """The true state, for evaluation only.
+
+    Attributes:
+        base_position: root body position in the world in [m], shape (3,).
+        base_orientation_xyzw: root body orientation, quaternion xyzw, shape (4,).
+        base_linear_velocity: root body linear velocity in the root frame in [m/s], shape (3,).
+        base_angular_velocity: root body angular velocity in the root frame in [rad/s],
+            shape (3,).
+        position: true joint positions in [rad], shape (n,).
+        velocity: true joint velocities in [rad/s], shape (n,).
+        effort: servo torques applied in [Nm], shape (n,).
+    """
+
+    base_position: np.ndarray
+    base_orientation_xyzw: np.ndarray
+    base_linear_velocity: np.ndarray
+    base_angular_velocity: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+class Simulator:
+    """A floating-base robot in MuJoCo behind position-controlled joint servos.
+
+    Args:
+        robot: the robot description (``controller_pkg.robot_model.RobotModel``).
+        config: rates, gains, flaws.
+
+    Raises:
+        SimulatorConfigurationError: inconsistent rates or an unknown joint in the posture.
+        ModelBuildError: the MuJoCo model could not be built.
+    """
+
+    def __init__(self, robot, config: SimulatorConfig):
+        ratio = config.physics_rate / config.control_rate
+        if config.control_rate <= 0 or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise SimulatorConfigurationError(
+                "control_rate", f"must divide physics_rate ({config.physics_rate} Hz) into an "
+                f"integer number of steps, got {config.control_rate} Hz")
+        if config.actuation_delay < 0:
+            raise SimulatorConfigurationError("actuation_delay", "must be >= 0")
+        self.robot = robot
+        self.config = config
+        self.joint_names = tuple(robot.joint_names)
+        self.n = len(self.joint_names)
+        self._index = {name: i for i, name in enumerate(self.joint_names)}
+        posture = dict(config.initial_posture or {})
+        for name in posture:
+            if name not in self._index:
+                raise SimulatorConfigurationError(
+                    "initial_posture.joints",
+                    f"unknown joint '{name}'; available: {', '.join(self.joint_names)}")
+        self.q_initial = np.zeros(self.n)
+        for name, value in posture.items():
+            self.q_initial[self._index[name]] = value
+        self.physics_steps = round(ratio)
+        timestep = 1.0 / config.physics_rate
+        self.control_period = self.physics_steps * timestep
+        self.control_period_ns = round(self.control_period * 1e9)
+        self.mj = build_mujoco_model(robot, ModelOptions(
+            timestep=timestep, kp=np.asarray(config.kp, float), kv=np.asarray(config.kv, float),
+            armature=np.asarray(config.armature, float), foot_joints=tuple(config.foot_joints),
+            sole_thickness=config.sole_thickness, friction=config.friction,
+            ankle_compliance=config.ankle_compliance, collision_meshes=config.collision_meshes,
+            integrator=config.integrator))
+        self.model = self.mj.model
+        self.data = mujoco.MjData(self.model)
+        self._qadr = self.mj.qpos_adr
+        self._vadr = self.mj.dof_adr
+        self._act = self.mj.actuator_ids
+        self._kv_over_kp = np.where(np.asarray(config.kp) > 0,
+                                    np.asarray(config.kv) / np.maximum(config.kp, 1e-300), 0.0)
+        self._rq = self.mj.root_qpos_adr
+        self._rv = self.mj.root_dof_adr
+        # IMU site placement in the root body (constant) for exact, current-state readings
+        site = self.mj.imu_site
+        self._site_quat = self.model.site_quat[site].copy()
+        site_rot = np.empty(9)
+        mujoco.mju_quat2Mat(site_rot, self._site_quat)
+        self._site_rot = site_rot.reshape(3, 3)
+        self._site_identity = bool(np.allclose(self._site_quat, [1, 0, 0, 0], atol=0))
+        if self.model.site_bodyid[site] != self.model.jnt_bodyid[
+                mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, robot.model.names[1])]:
+            raise SimulatorConfigurationError(
+                "robot.imu_frame", "the IMU frame must be on the floating base body")
+        self._acc_adr = self.mj.imu_sensor_adr[2]
+        self._rng = np.random.default_rng(config.seed)
+        self._zero = np.zeros(self.n)
+        self.step_count = 0
+        self.t0_ns = 0
+        self.command_position = self.q_initial.copy()
+        self.command_velocity = np.zeros(self.n)
+        self._pipeline: deque = deque()
+        self.reset()
+
+    # ------------------------------------------------------------------ state and time
+    @property
+    def time_ns(self) -> int:
+        """Sample time of the current state in [ns] (integer; exact multiple of the period)."""
+        return self.t0_ns + self.step_count * self.control_period_ns
+
+    @property
+    def time(self) -> float:
+        """Sample time of the current state in [s]."""
+        return self.time_ns * 1e-9
+
+    def reset(self) -> None:
+        """Put the robot in the initial posture on the floor and settle it (``settle_time``).
+
+        The command becomes the initial posture, ``step_count`` 0 and ``time_ns`` the settle
+        time.
+        """
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[self._qadr] = self.q_initial
+        d.qpos[self._rq:self._rq + 7] = [0, 0, 0, 1, 0, 0, 0]
+        mujoco.mj_kinematics(m, d)
+        lowest = min(self._lowest_point(g) for g in self.mj.sole_geoms)
+        d.qpos[self._rq + 2] -= lowest
+        mujoco.mj_forward(m, d)
+        self.command_position = self.q_initial.copy()
+        self.command_velocity = np.zeros(self.n)
+        self._pipeline = deque((self.command_position, self.command_velocity)
+                               for _ in range(self.config.actuation_delay))
+        self._apply(self.command_position, self.command_velocity)
+        settle_periods = round(self.config.settle_time / self.control_period)
+        for _ in range(settle_periods):
+            mujoco.mj_step(m, d, self.physics_steps)
+        self.step_count = 0
+        self.t0_ns = settle_periods * self.control_period_ns
+
+    def _lowest_point(self, geom: int) -> float:
+        size = self.model.geom_size[geom]
+        corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * size
+        world = corners @ self.data.geom_xmat[geom].reshape(3, 3).T + self.data.geom_xpos[geom]
+        return float(world[:, 2].min())
+
+    # ------------------------------------------------------------------ commands
+    def joint_map(self, names: Sequence[str]) -> np.ndarray:
+        """Indices of ``names`` in the model joint order.
+
+        Raises:
+            CommandRejected: a name is unknown or repeated.
+        """
+        try:
+            idx = np.fromiter((self._index[nm] for nm in names), dtype=int, count=len(names))
+        except KeyError as exc:
+            raise CommandRejected(f"unknown joint name '{exc.args[0]}'") from None
+        if len(set(idx.tolist())) != len(idx):
+            raise CommandRejected("repeated joint names")
+        return idx
+
+    def set_command(self, position: np.ndarray, velocity: np.ndarray | None = None,
+                    index: np.ndarray | None = None) -> None:
+        """Validate and store a joint command; the last valid one is kept on rejection.
+
+        Args:
+            position: desired positions q* in [rad], for the joints in ``index``.
+            velocity: desired velocities qd* in [rad/s] (same length), or None / empty for 0.
+            index: model indices of the joints given (None: all joints, model order). Joints
+                not given keep their previous command.
+
+        Raises:
+            CommandRejected: wrong lengths, NaN/Inf, or a step larger than ``max_command_step``.
+        """
+        position = np.asarray(position, dtype=float)
+        count = self.n if index is None else len(index)
+        if position.shape != (count,):
+            raise CommandRejected(f"position has {position.size} values for {count} joints")
+        if velocity is None or len(velocity) == 0:
+            velocity = self._zero[:count]
+        else:
+            velocity = np.asarray(velocity, dtype=float)
+            if velocity.shape != (count,):
+                raise CommandRejected(f"velocity has {velocity.size} values for {count} joints "
+                                      "(give none or one per name)")
+        if not np.isfinite(position).all():
+            bad = np.flatnonzero(~np.isfinite(position))[0]
+            raise CommandRejected(f"non-finite position for joint '{self._name(bad, index)}'")
+        if not np.isfinite(velocity).all():
+            bad = np.flatnonzero(~np.isfinite(velocity))[0]
+            raise CommandRejected(f"non-finite velocity for joint '{self._name(bad, index)}'")
+        previous = self.command_position if index is None else self.command_position[index]
+        limit = self.config.max_command_step
+        if limit > 0:
+            jump = np.abs(position - previous)
+            worst = int(np.argmax(jump))
+            if jump[worst] > limit:
+                raise CommandRejected(
+                    f"joint '{self._name(worst, index)}' jumps {jump[worst]:.4g} rad "
+                    f"(max_command_step {limit:.4g} rad)")
+        q, qd = self.command_position.copy(), self.command_velocity.copy()
+        if index is None:
+            q[:], qd[:] = position, velocity
+        else:
+            q[index], qd[index] = position, velocity
+        self.command_position, self.command_velocity = q, qd
+
+    def _name(self, i: int, index: np.ndarray | None) -> str:
+        return self.joint_names[i if index is None else int(index[i])]
+
+    def _apply(self, q: np.ndarray, qd: np.ndarray) -> None:
+        self.data.ctrl[self._act] = q + self._kv_over_kp * qd
+
+    # ------------------------------------------------------------------ stepping
+    def advance(self) -> None:
+        """Advance one control period under the command in effect (after the delay)."""
+        cmd = (self.command_position, self.command_velocity)
+        if self._pipeline:
+            self._pipeline.append(cmd)
+            cmd = self._pipeline.popleft()
+        self._apply(*cmd)
+        mujoco.mj_step(self.model, self.data, self.physics_steps)
+        self.step_count += 1
+
+    # ------------------------------------------------------------------ sensors
+    def read_joints(self, with_velocity: bool = False) -> JointReading:
+        """Encoder positions (quantized, noisy) and, if asked, noisy joint velocities."""
+        noise = self.config.noise
+        q = self.data.qpos[self._qadr]
+        if noise.encoder_noise_std > 0:
+            q = q + noise.encoder_noise_std * self._rng.standard_normal(self.n)
+        res = noise.encoder_resolution
+        if res > 0:
+            q = np.round(q / res) * res
+        velocity = None
+        if with_velocity:
+            velocity = self.data.qvel[self._vadr]
+            if noise.velocity_noise_std > 0:
+                velocity = velocity + noise.velocity_noise_std * self._rng.standard_normal(self.n)
+        return JointReading(position=q, velocity=velocity)
+
+    def read_imu(self) -> ImuReading:
+        """IMU orientation and gyro at the current state, accelerometer of the last step.
+
+        The accelerometer is MuJoCo's sensor evaluated at the start of the last physics step
+        (a 1-physics-step-old sample); orientation and gyro are exact at the current state.
+        """
+        noise = self.config.noise
+        d = self.data
+        base_quat = d.qpos[self._rq + 3:self._rq + 7]
+        omega = d.qvel[self._rv + 3:self._rv + 6]
+        quat = np.empty(4)
+        if self._site_identity:
+            quat[:] = base_quat
+            gyro = omega.copy()
+        else:
+            mujoco.mju_mulQuat(quat, base_quat, self._site_quat)
+            gyro = self._site_rot.T @ omega
+        if noise.imu_orientation_std > 0:
+            # a random rotation vector of std sigma per axis, applied in the IMU frame
+            mujoco.mju_quatIntegrate(quat, noise.imu_orientation_std
+                                     * self._rng.standard_normal(3), 1.0)
+        if noise.imu_gyro_std > 0:
+            gyro += noise.imu_gyro_std * self._rng.standard_normal(3)
+        a = self._acc_adr
+        accel = d.sensordata[a:a + 3].copy()
+        if noise.imu_accel_std > 0:
+            accel += noise.imu_accel_std * self._rng.standard_normal(3)
+        return ImuReading(orientation_xyzw=quat[[1, 2, 3, 0]], angular_velocity=gyro,
+                          linear_acceleration=accel)
+
+    def ground_truth(self) -> GroundTruth:
+        """The true base and joint state (evaluation only)."""
+        d = self.data
+        quat = d.qpos[self._rq + 3:self._rq + 7]
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, quat)
+        v_world = d.qvel[self._rv:self._rv + 3]
+        return GroundTruth(
+            base_position=d.qpos[self._rq:self._rq + 3].copy(),
+            base_orientation_xyzw=quat[[1, 2, 3, 0]],
+            base_linear_velocity=rot.reshape(3, 3).T @ v_world,
+            base_angular_velocity=d.qvel[self._rv + 3:self._rv + 6].copy(),
+            position=d.qpos[self._qadr],
+            velocity=d.qvel[self._vadr],
+            effort=d.actuator_force[self._act],
+        )
+
+    def center_of_mass(self) -> np.ndarray:
+        """Whole-body CoM in the world in [m], shape (3,) (ground truth)."""
+        return self.data.subtree_com[self.model.body_rootid[self._root_body_id()]].copy()
+
+    def _root_body_id(self) -> int:
+        return mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, self.mj.root_body)
