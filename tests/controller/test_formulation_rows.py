@@ -68,7 +68,7 @@ def test_slow_or_receding_activation_uses_rate_min_and_stays_viable():
 
 def test_violated_activation_recovers():
     """h0 < 0 (Fig. 6): finite moderate gains, and the saturated ODI drives h back up to 0."""
-    form = AdaptiveGains(0.04, xi=1.2)
+    form = AdaptiveGains(0.04, xi=1.2, rate_min=1.0)
     h, hd = -0.01, -0.1
     out = form.rows(rows(h, hd), DT)
     kp0, kv0 = form.gains

@@ -76,13 +76,16 @@ class AdaptiveGains(Formulation):
         phi_v: damper density in [1/unit], >= 0; default 0.5 / h_d.
         gamma: velocity-constraint gain in [1/s], > 0 (paper IV-C: 10).
         rate_min: smallest slope |lambda_2| in [1/s], > 0 (see :func:`activation_gains`).
+            It sets how fast a row activated at rest converges to its bound (slowest pole
+            about 0.29 rate_min for xi = 1.2): 5 1/s reaches a bound 0.1 rad away in about
+            2 s in closed loop on JVRC-1, where 1 1/s left it halfway after 3 s.
     """
 
     formulation_name = "adaptive_gains"
 
     def __init__(
         self, h_d: float, *, xi: float = 1.2, phi_p: float | None = None,
-        phi_v: float | None = None, gamma: float = 10.0, rate_min: float = 1.0,
+        phi_v: float | None = None, gamma: float = 10.0, rate_min: float = 5.0,
     ):
         for field, value, ok, rng in (
             ("h_d", h_d, h_d > 0.0, "> 0"),
@@ -106,7 +109,7 @@ class AdaptiveGains(Formulation):
 
     @classmethod
     def from_config(cls, cfg: Mapping, name: str = "adaptive_gains") -> "AdaptiveGains":
-        """Build from ``{h_d, xi?: 1.2, phi_p?, phi_v?, gamma?: 10, rate_min?: 1}``."""
+        """Build from ``{h_d, xi?: 1.2, phi_p?, phi_v?, gamma?: 10, rate_min?: 5}``."""
         check_keys(cfg, ("h_d", "xi", "phi_p", "phi_v", "gamma", "rate_min"), name)
         h_d = get_float(cfg, "h_d", name, low=0.0, low_open=True)
         return cls(
@@ -115,7 +118,7 @@ class AdaptiveGains(Formulation):
             phi_p=get_float(cfg, "phi_p", name, None, low=0.0),
             phi_v=get_float(cfg, "phi_v", name, None, low=0.0),
             gamma=get_float(cfg, "gamma", name, 10.0, low=0.0, low_open=True),
-            rate_min=get_float(cfg, "rate_min", name, 1.0, low=0.0, low_open=True),
+            rate_min=get_float(cfg, "rate_min", name, 5.0, low=0.0, low_open=True),
         )
 
     def reset(self) -> None:

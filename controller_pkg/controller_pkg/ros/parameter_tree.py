@@ -37,3 +37,15 @@ def unflatten(flat: dict) -> dict:
             raise ValueError(f"parameter {name} is both a value and a group")
         node[parts[-1]] = _plain(flat[name])
     return tree
+
+
+def flatten(tree: dict, prefix: str = "") -> dict:
+    """``{"a": {"b": 1}}`` -> ``{"a.b": 1}`` (the inverse of :func:`unflatten`)."""
+    out = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out

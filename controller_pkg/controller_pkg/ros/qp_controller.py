@@ -21,6 +21,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
@@ -30,7 +31,7 @@ from controller_pkg.config import build_controller
 from controller_pkg.errors import ControllerError
 from controller_pkg.robot_model import JVRC1_FINGER_JOINTS, RobotModel
 from controller_pkg.ros import conversions as conv
-from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, unflatten
+from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
 
 #: Controller configuration used when the params file has no ``tasks``: stand and hold both
 #: hands where they are (their targets come by topic).
@@ -109,12 +110,6 @@ class QpControllerNode(Node):
             "publish /controller/constraints every cycle", read_only=False))
         self.declare_parameter("log_throttle", 1.0, desc(
             "minimum time between two identical warnings [s]", 0.0, 60.0, read_only=False))
-        for name in ("targets.max_distance", "log_throttle"):
-            value = self.get_parameter(name).value
-            rng = self.describe_parameter(name).floating_point_range[0]
-            if not rng.from_value <= value <= rng.to_value:
-                raise ValueError(f"parameter {name}={value} out of range "
-                                 f"[{rng.from_value}, {rng.to_value}]")
 
     def _load_robot(self) -> RobotModel:
         urdf = self.get_parameter("robot.urdf_path").value
@@ -131,13 +126,16 @@ class QpControllerNode(Node):
             name: p.value for name, p in self._parameter_overrides.items()
             if name.split(".")[0] in CONFIG_PREFIXES
         }
-        for name, value in overrides.items():
-            self.declare_parameter(name, value, ParameterDescriptor(
-                description="controller configuration (see README)", dynamic_typing=True,
-            ))
         config = unflatten(overrides)
         if "tasks" not in config:
             config["tasks"] = DEFAULT_TASKS
+        # Every configuration value is a declared parameter, defaults included, so that it can
+        # be listed, and task gains changed, at run time.
+        for name, value in flatten(config).items():
+            if value is not None and not self.has_parameter(name):
+                self.declare_parameter(name, value, ParameterDescriptor(
+                    description="controller configuration (see README)", dynamic_typing=True,
+                ))
         return config
 
     def on_set_parameters(self, params) -> SetParametersResult:
@@ -352,7 +350,7 @@ def main(args=None):
     rclpy.init(args=args)
     try:
         node = QpControllerNode()
-    except (ControllerError, ValueError) as exc:
+    except (ControllerError, ValueError, ParameterException) as exc:
         print(f"qp_controller: invalid configuration: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
