@@ -1,5 +1,6 @@
 """Kinematic quantities of the robot at one state, computed once per cycle and shared."""
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,17 +24,31 @@ class KinematicsState:
         q: configuration, shape (nq,).
         v: velocity, shape (nv,).
         data: the Pinocchio data, updated in place each cycle.
+        stamp: a number unique to each :func:`update_kinematics` call (over every state of the
+            process), 0 before the first one. Per-cycle caches key on it (e.g. the collision
+            pairs' kinematics shared by several constraints); whoever modifies ``data`` outside
+            :func:`update_kinematics` must set it to 0 (or a fresh :func:`next_stamp`).
     """
 
     q: np.ndarray
     v: np.ndarray
     data: pin.Data
+    stamp: int = 0
+
+
+_STAMPS = itertools.count(1)
+
+
+def next_stamp() -> int:
+    """A new, never used KinematicsState stamp."""
+    return next(_STAMPS)
 
 
 def update_kinematics(robot: RobotModel, kin: KinematicsState, q: np.ndarray, v: np.ndarray):
     """Recompute ``kin`` at (q, v) in place and return it."""
     model, data = robot.model, kin.data
     kin.q, kin.v = q, v
+    kin.stamp = next(_STAMPS)
     pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
     pin.computeJointJacobians(model, data, q)
     pin.computeJointJacobiansTimeVariation(model, data, q, v)

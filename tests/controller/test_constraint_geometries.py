@@ -4,7 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from controller_pkg.collision import collision_bodies, point_pair_kinematics
+from controller_pkg.collision import collision_bodies, pair_kinematics, point_pair_kinematics
 from controller_pkg.constraints import (
     GEOMETRIES,
     Bound,
@@ -18,7 +18,7 @@ from controller_pkg.constraints import (
     RelativeVelocity,
 )
 from controller_pkg.errors import ConstraintDefinitionError
-from controller_pkg.kinematics import make_kinematics
+from controller_pkg.kinematics import KinematicsState, make_kinematics, update_kinematics
 from controller_pkg.robot_model import RobotModel
 
 PAIRS = [["WAIST_R_S", "R_ELBOW_P_S"], ["WAIST_R_S", "L_ELBOW_P_S"]]
@@ -73,12 +73,13 @@ def _geometries(robot):
         "cartesian_box": CartesianBox("box", robot, "R_WRIST_Y_S", [-1, -1, 0], [1, 1, 2]),
         "field_of_view": FieldOfView("fov", robot, "dcamera", [1.0, 0.3, 0.5], 0.8,
                                      axis=[1, 0, 0]),
-        "distance": CollisionDistance("d", robot, PAIRS, 0.06, drift="numeric"),
+        "distance": CollisionDistance("d", robot, PAIRS, 0.06),  # drift="witness"
+        "distance_numeric": CollisionDistance("d", robot, PAIRS, 0.06, drift="numeric"),
     }
 
 
 @pytest.mark.parametrize("kind", ["joint_position", "com_polygon", "cartesian_box",
-                                  "field_of_view", "distance"])
+                                  "field_of_view", "distance", "distance_numeric"])
 def test_position_rows_match_finite_differences(robot, state, kind):
     """hd = dh/dt = J v and hdd = J vdot + drift, by central differences along the motion."""
     q, v, a = state
@@ -94,13 +95,15 @@ def test_position_rows_match_finite_differences(robot, state, kind):
     assert np.abs(r0.drift).max() > 1e-3 or kind == "joint_position"  # the check is not void
 
 
-@pytest.mark.parametrize("kind", ["joint_velocity", "relative_velocity"])
+@pytest.mark.parametrize("kind", ["joint_velocity", "relative_velocity",
+                                  "relative_velocity_numeric"])
 def test_velocity_rows_match_finite_differences(robot, state, kind):
     """VELOCITY kind: dh/dt = J vdot + drift along an accelerated motion."""
     q, v, a = state
     geom = (JointVelocityBounds("jv", robot, ["R_SHOULDER_P", "WAIST_Y"])
             if kind == "joint_velocity" else
-            RelativeVelocity("rv", robot, PAIRS, min_rate=-0.05, max_rate=0.1, drift="numeric"))
+            RelativeVelocity("rv", robot, PAIRS, min_rate=-0.05, max_rate=0.1,
+                             drift="numeric" if kind.endswith("numeric") else "witness"))
     r0, _, hdot_fd = _fd(robot, geom, q, v, a)
     assert r0.kind is ConstraintKind.VELOCITY and np.all(np.isnan(r0.hd))
     scale = 1.0 + np.abs(hdot_fd).max()
@@ -111,10 +114,10 @@ def test_velocity_rows_match_finite_differences(robot, state, kind):
     np.testing.assert_allclose(r0.value[:half], r0.value[half:])
 
 
-def test_witness_point_drift_matches_body_fixed_points(robot, state):
-    """The analytic drift is the exact hdd of the two witness points held in their bodies."""
+def test_points_drift_matches_body_fixed_points(robot, state):
+    """The "points" drift is the exact hdd of the two witness points held in their bodies."""
     q, v, a = state
-    geom = CollisionDistance("d", robot, PAIRS, 0.06)
+    geom = CollisionDistance("d", robot, PAIRS, 0.06, drift="points")
     kin = make_kinematics(robot, q, v)
     r0 = geom.evaluate(robot, kin, 0.0)
     for k, (pair, dist) in enumerate(zip(geom.pairs, geom.last_distances, strict=True)):
@@ -138,8 +141,92 @@ def test_distance_rows_signs_and_numeric_drift(robot, state):
     numeric = _rows(robot, CollisionDistance("d", robot, PAIRS, 0.06, drift="numeric"), q, v)
     np.testing.assert_allclose(witness.J, numeric.J)
     np.testing.assert_allclose(witness.h, witness.value - 0.06)
-    # both models agree on the normal-acceleration part; they differ by the sliding term only
-    assert np.all(np.abs(witness.drift - numeric.drift) < 1.0)
+    # the default model is exact up to the normal's forward difference (see the test above)
+    np.testing.assert_allclose(witness.drift, numeric.drift, atol=1e-4, rtol=1e-3)
+
+
+def _arms_in_states(robot, count, seed=0):
+    """Arms swung towards the torso (elbows 5 to 20 cm from the waist), random joint speeds."""
+    base = robot.configuration({
+        "R_SHOULDER_P": -0.3, "R_SHOULDER_R": 0.15, "R_ELBOW_P": -1.2,
+        "L_SHOULDER_P": -0.2, "L_SHOULDER_R": -0.1, "L_ELBOW_P": -1.0, "WAIST_Y": 0.2,
+    }, base_position=(0.05, -0.1, 0.8), base_quaternion_xyzw=(0.0, 0.0, 0.0998, 0.995))
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        q = base.copy()
+        q[7:] = np.clip(q[7:] + 0.15 * rng.standard_normal(robot.n_joints),
+                        robot.limits.q_min + 0.05, robot.limits.q_max - 0.05)
+        yield q, rng.standard_normal(robot.nv)
+
+
+def test_witness_drift_matches_finite_differences_where_points_fail(robot):
+    """The default drift is delta-ddot at vdot = 0, on hulls whose witness points slide.
+
+    Reference: central difference of hd along q + t v (pin.integrate, vdot = 0), step 1e-6
+    (truncation O(step^2 |d4 delta|), rounding 1e-16 / 1e-6 ~ 1e-10, both far below 1e-4).
+    Tolerance 1e-4 m/s^2 + 1e-3 |drift|: the forward difference of the normal over
+    NORMAL_STEP = 1 um errs by about NORMAL_STEP / delta ~ 1e-5 relative (measured: median
+    5e-6, max 2e-5 m/s^2 on 60 such states); the tolerance leaves room for that and for fcl's
+    GJK, and stays 100x below the error of the "points" model (0.2 m/s^2 median), so a lost
+    factor 2 or -delta |n-dot|^2 term, a wrong sign of n-dot or of w1 x n fails it. The states
+    are far enough from feature changes (checked by the "numeric" model agreeing to 1e-6).
+    """
+    pairs = PAIRS + [["PELVIS_S", "R_WRIST_Y_S"]]
+    m = robot.model
+    witness = CollisionDistance("w", robot, pairs, 0.0)
+    points = CollisionDistance("p", robot, pairs, 0.0, drift="points")
+    numeric = CollisionDistance("n", robot, pairs, 0.0, drift="numeric")
+    eps, worst_points = 1e-6, 0.0
+    for q, v in _arms_in_states(robot, 8):
+        fd = (_rows(robot, numeric, pin.integrate(m, q, eps * v), v).hd
+              - _rows(robot, numeric, pin.integrate(m, q, -eps * v), v).hd) / (2 * eps)
+        kin = make_kinematics(robot, q, v)
+        np.testing.assert_allclose(numeric.evaluate(robot, kin, 0.0).drift, fd, atol=1e-6)
+        drift = witness.evaluate(robot, kin, 0.0).drift
+        np.testing.assert_allclose(drift, fd, atol=1e-4, rtol=1e-3)
+        worst_points = max(worst_points, np.abs(points.evaluate(robot, kin, 0.0).drift - fd).max())
+    assert worst_points > 0.05  # the check can tell the models apart
+
+
+def test_jacobian_matches_joint_jacobian_reference(robot, state):
+    """J and rate of the batched path equal pin.getJointJacobian's witness-point Jacobian."""
+    q, v, _ = state
+    kin = make_kinematics(robot, q, v)
+    rows = RelativeVelocity("rv", robot, PAIRS, drift="points").evaluate(robot, kin, 0.0)
+    for k, pair in enumerate(RelativeVelocity("rv", robot, PAIRS).pairs):
+        ref, _ = pair_kinematics(robot.model, make_kinematics(robot, q, v).data, pair)
+        np.testing.assert_allclose(rows.J[k], ref.J, atol=1e-12)
+        assert rows.value[k] == pytest.approx(ref.rate, abs=1e-12)
+        assert rows.drift[k] - rows.bound_rate[k] == pytest.approx(ref.drift, abs=1e-9)
+
+
+def test_pair_kinematics_cached_per_kinematics_update(robot, state):
+    """Distance and relative velocity on the same pairs share one computation per update."""
+    q, v, _ = state
+    cd = CollisionDistance("d", robot, PAIRS, 0.06)
+    rv = RelativeVelocity("rv", robot, PAIRS)
+    assert cd.pairs[0] is rv.pairs[0]
+    kin = make_kinematics(robot, q, v)
+    d0 = cd.evaluate(robot, kin, 0.0)
+    cycle = cd.pairs[0]._cache
+    r0 = rv.evaluate(robot, kin, 0.0)
+    assert cd.pairs[0]._cache is cycle  # reused, not recomputed
+    np.testing.assert_array_equal(d0.J, r0.J[:2])
+    np.testing.assert_array_equal(d0.drift, r0.drift[:2])
+    np.testing.assert_array_equal(d0.hd + d0.bound_rate, r0.value[:2])
+    # a new update recomputes
+    q2 = pin.integrate(robot.model, q, 0.05 * v)
+    update_kinematics(robot, kin, q2, v)
+    fresh = CollisionDistance("f", robot, PAIRS, 0.06).evaluate(
+        robot, make_kinematics(robot, q2, v), 0.0)
+    d1 = cd.evaluate(robot, kin, 0.0)
+    np.testing.assert_array_equal(d1.h, fresh.h)
+    np.testing.assert_array_equal(d1.J, fresh.J)
+    assert np.abs(d1.h - d0.h).max() > 1e-4
+    # a state not made by update_kinematics (stamp 0) is never cached
+    raw = KinematicsState(q, v, make_kinematics(robot, q, v).data)
+    np.testing.assert_array_equal(cd.evaluate(robot, raw, 0.0).h, d0.h)
+    assert cd.pairs[0]._cache[0] == 0
 
 
 def test_bound_ramp_enters_h_and_hd(robot, state):

@@ -10,8 +10,7 @@ from controller_pkg.collision import (
     CollisionBodies,
     CollisionPair,
     collision_bodies,
-    numeric_drift,
-    pair_kinematics,
+    pairs_kinematics,
 )
 from controller_pkg.constraints.bound import Bound
 from controller_pkg.constraints.constraint import (
@@ -49,10 +48,9 @@ def make_pairs(
                 f"{name}.pairs[{k}]", f"must be two body names, got {pair!r}"
             )
         try:
-            b1, b2 = bodies.body(pair[0]), bodies.body(pair[1])
+            out.append(bodies.pair(pair[0], pair[1]))
         except NameNotFound as exc:
             raise ConstraintDefinitionError(f"{name}.pairs[{k}]", str(exc)) from None
-        out.append(CollisionPair(b1, b2))
     return out
 
 
@@ -72,8 +70,12 @@ class CollisionDistance(ConstraintGeometry):
         pairs: ``[[body1, body2], ...]`` geometry or link names (e.g. WAIST_R_S, R_ELBOW_P_S).
         delta_min: minimal distance in [m], scalar or one per pair.
         shape: "convex" (hulls, default) or "bvh" (meshes).
-        drift: "witness" (analytic witness-point model, default) or "numeric" (central
-            difference of delta-dot, accounts for sliding witness points; about 4x the cost).
+        drift: "witness" (default: witness points fixed in their bodies plus the normal's
+            rotation, measured by one more distance query; exact while the closest features
+            stay the same), "points" (the normal of two body-fixed points: no extra query,
+            wrong by |tangential velocity|^2 / delta on face features) or "numeric" (central
+            difference of delta-dot with forward kinematics; reference, about 3x the cost).
+            See :mod:`controller_pkg.collision`.
         bodies: collision bodies to use (default: the robot's shared ones for ``shape``).
     """
 
@@ -86,7 +88,6 @@ class CollisionDistance(ConstraintGeometry):
     ):
         self.pairs = make_pairs(name, robot, pairs, shape, bodies)
         self.drift_model = check_drift(name, drift)
-        self._scratch = robot.model.createData()
         m = len(self.pairs)
         dmin = np.broadcast_to(np.asarray(delta_min, dtype=float), (m,)).copy()
         if not np.all(np.isfinite(dmin)):
@@ -114,11 +115,10 @@ class CollisionDistance(ConstraintGeometry):
         J = np.empty((m, robot.nv))
         value, rate, drift = np.empty(m), np.empty(m), np.empty(m)
         dists = []
-        for k, pair in enumerate(self.pairs):
-            pk, dist = pair_kinematics(robot.model, kin.data, pair)
+        for k, (pk, dist) in enumerate(
+            pairs_kinematics(self.pairs, robot.model, kin, self.drift_model)
+        ):
             J[k], value[k], rate[k], drift[k] = pk.J, dist.distance, pk.rate, pk.drift
-            if self.drift_model == "numeric":
-                drift[k] = numeric_drift(robot.model, self._scratch, pair, kin.q, kin.v)
             dists.append(dist)
         self.last_distances = dists
         b, bd = self.bound.value(t), self.bound.rate(t)

@@ -8,8 +8,7 @@ from controller_pkg.collision import (
     DRIFT_MODELS,
     SHAPES,
     CollisionBodies,
-    numeric_drift,
-    pair_kinematics,
+    pairs_kinematics,
 )
 from controller_pkg.constraints.bound import Bound
 from controller_pkg.constraints.collision_distance import check_drift, make_pairs
@@ -43,7 +42,8 @@ class RelativeVelocity(ConstraintGeometry):
             approach.
         max_rate: optional upper bound in [m/s] (scalar or one per pair), > min_rate.
         shape: "convex" or "bvh".
-        drift: "witness" (analytic) or "numeric", as for :class:`CollisionDistance`.
+        drift: "witness" (default), "points" or "numeric", as for :class:`CollisionDistance`
+            (the pair kinematics are shared with a CollisionDistance on the same pairs).
         bodies: collision bodies to use (default: the robot's shared ones).
     """
 
@@ -57,7 +57,6 @@ class RelativeVelocity(ConstraintGeometry):
     ):
         self.pairs = make_pairs(name, robot, pairs, shape, bodies)
         self.drift_model = check_drift(name, drift)
-        self._scratch = robot.model.createData()
         m = len(self.pairs)
         lo = np.broadcast_to(np.asarray(min_rate, dtype=float), (m,)).copy()
         bounds, signs = [lo], [np.ones(m)]
@@ -102,11 +101,10 @@ class RelativeVelocity(ConstraintGeometry):
         m = len(self.pairs)
         J = np.empty((m, robot.nv))
         rate, drift = np.empty(m), np.empty(m)
-        for k, pair in enumerate(self.pairs):
-            pk, _ = pair_kinematics(robot.model, kin.data, pair)
+        for k, (pk, _) in enumerate(
+            pairs_kinematics(self.pairs, robot.model, kin, self.drift_model)
+        ):
             J[k], rate[k], drift[k] = pk.J, pk.rate, pk.drift
-            if self.drift_model == "numeric":
-                drift[k] = numeric_drift(robot.model, self._scratch, pair, kin.q, kin.v)
         if self._reps > 1:
             J, rate, drift = np.vstack([J, J]), np.tile(rate, 2), np.tile(drift, 2)
         s = self._sign
