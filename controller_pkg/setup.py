@@ -26,6 +26,7 @@ setup(
             "constraint_talker = controller_pkg.ros.constraint_talker:main",
             "constraint_listener = controller_pkg.ros.constraint_listener:main",
             "qp_controller = controller_pkg.ros.qp_controller:main",
+            "run_scenario = controller_pkg.ros.scenario_runner:main",
             "mcap_recorder = controller_pkg.ros.mcap_recorder:main",
             "bag_replay = controller_pkg.ros.bag_replay:main",
             "mcap_recover = controller_pkg.recording.recover:main",

@@ -552,6 +552,16 @@ class _PairCycle:
                 nd = [nd[0] + dx * k - n[0] * inv, nd[1] + dy * k - n[1] * inv,
                       nd[2] + dz * k - n[2] * inv]
             # else touching or crossing within the step: keep the rotation of body 1 only
+            # A normal can only turn with the bodies or as the witness points slide:
+            # |n-dot| <= |w1| + |w2 - w1| + |v_rel| / delta. Faster means the closest features
+            # changed inside the step (a jump, not a rate): use the point-to-point rate then.
+            limit = 2.0 * (math.sqrt(_dot(w1, w1)) + math.sqrt(_dot(w, w))
+                           + math.sqrt(_dot(vrel, vrel)) / max(abs(self.delta), 1e-3))
+            if _dot(nd, nd) > limit * limit:
+                dv = self.dv
+                along = _dot(dv, n)
+                nd = _scale([dv[0] - along * n[0], dv[1] - along * n[1], dv[2] - along * n[2]],
+                            1.0 / max(abs(self.delta), 1e-3))
         return 2.0 * _dot(nd, self.dv) - self.delta * _dot(nd, nd)
 
 

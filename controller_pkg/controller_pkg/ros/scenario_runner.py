@@ -1,0 +1,307 @@
+"""``run_scenario``: play a scenario headless in lockstep, record it, analyse it.
+
+    run_scenario scenarios/iva_collision.yaml --formulation viability --out runs/iva_viability
+
+Starts sim_bridge, qp_controller and mcap_recorder as processes (``--in-process``: one
+executor in this process, as the tests do), plays the timeline against the simulator's
+/clock, shows progress, then stops the recorder cleanly and runs the analysis. The output
+folder holds ``scenario.yaml`` (resolved), ``params/`` (the nodes' params files), ``bag/``
+(MCAP, rosbag2 layout), ``logs/``, ``metrics.json`` and the plots.
+"""
+
+import argparse
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+import yaml
+from geometry_msgs.msg import PointStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from constraint_msgs.msg import BoundCommand, ControllerStatus
+from controller_pkg.errors import ConfigurationError
+from controller_pkg.scenario import Scenario, load_scenario, node_parameters
+
+#: Sim time of control state 0: the simulator settles this long first (its settle_time).
+STATE0_TIME = 1.0
+#: Topics the recorder must be subscribed to before control starts (nothing is lost).
+SIM_TOPICS = ("/joint_states", "/imu", "/sim/ground_truth/base", "/sim/ground_truth/joints")
+
+
+class TimelinePlayer(Node):
+    """Publishes the scenario's events at their sim times (from /clock) and tracks progress."""
+
+    def __init__(self, scenario: Scenario, **kwargs):
+        super().__init__("scenario_player", **kwargs)
+        self.scenario = scenario
+        self.pending = list(scenario.timeline)
+        self.t_end = STATE0_TIME + scenario.duration
+        self.sim_time = 0.0
+        self.status: ControllerStatus | None = None
+        self.create_subscription(Clock, "/clock", self.on_clock, 100)
+        self.create_subscription(ControllerStatus, "/controller/status", self.on_status, 10)
+        self.bounds = self.create_publisher(BoundCommand, "/controller/bounds", 10)
+        self.targets = {}
+        for e in scenario.timeline:
+            if e.task and e.task not in self.targets:
+                kind = JointState if e.kind == "posture" else PointStamped
+                self.targets[e.task] = self.create_publisher(
+                    kind, f"/controller/targets/{e.task}", 10)
+        self.fired: list[tuple[float, str]] = []
+
+    @property
+    def done(self) -> bool:
+        """True once the simulator reached the end of the scenario."""
+        return self.sim_time >= self.t_end
+
+    def ready(self) -> bool:
+        """True when every event publisher has its subscriber (the controller)."""
+        pubs = [self.bounds, *self.targets.values()] if self.scenario.timeline else []
+        return all(p.get_subscription_count() > 0 for p in pubs)
+
+    def on_status(self, msg: ControllerStatus):
+        """Keep the controller's latest status for the progress line."""
+        self.status = msg
+
+    def on_clock(self, msg: Clock):
+        """Fire every event due at this sim time."""
+        self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        while self.pending and STATE0_TIME + self.pending[0].t <= self.sim_time + 1e-9:
+            self.fire(self.pending.pop(0))
+
+    def fire(self, e):
+        """Publish one event."""
+        if e.kind == "posture":
+            self.targets[e.task].publish(
+                JointState(name=list(e.joints), position=[float(v) for v in e.joints.values()]))
+        elif e.kind == "target":
+            msg = PointStamped()
+            msg.header.frame_id = "world"
+            msg.point.x, msg.point.y, msg.point.z = e.point
+            self.targets[e.task].publish(msg)
+        else:
+            self.bounds.publish(BoundCommand(constraint_name=e.constraint, row=e.row,
+                                             bound=e.value, rate=e.rate))
+        self.fired.append((self.sim_time, e.kind))
+
+
+def prepare_output(scenario: Scenario, out: Path) -> dict:
+    """Create the output folder; write the resolved scenario and the nodes' params files."""
+    if out.exists() and any(out.iterdir()):
+        shutil.rmtree(out)
+    (out / "params").mkdir(parents=True, exist_ok=True)
+    (out / "logs").mkdir(exist_ok=True)
+    (out / "scenario.yaml").write_text(yaml.safe_dump(scenario.to_dict(), sort_keys=False))
+    sim = dict(scenario.sim)
+    sim.setdefault("mode", "lockstep")
+    sim.setdefault("settle_time", STATE0_TIME)
+    if float(sim["settle_time"]) != STATE0_TIME:
+        raise ConfigurationError("sim.settle_time", f"scenarios start control at "
+                                 f"{STATE0_TIME} s of sim time; leave it unset")
+    params = {
+        "sim_bridge": node_parameters("sim_bridge", sim),
+        "qp_controller": node_parameters("qp_controller", scenario.controller),
+        "mcap_recorder": node_parameters("mcap_recorder", {
+            "output": str(out / "bag"), "use_sim_time": True, "discovery_period": 0.1,
+            "stats_period": 0.0}),
+    }
+    files = {}
+    for name, p in params.items():
+        files[name] = out / "params" / f"{name}.yaml"
+        files[name].write_text(yaml.safe_dump(p, sort_keys=False))
+    return {"params": params, "files": files}
+
+
+def _progress(player: TimelinePlayer, t_wall0: float, final: bool = False):
+    sim_t = max(player.sim_time - STATE0_TIME, 0.0)
+    wall = time.monotonic() - t_wall0
+    st = player.status
+    extra = (f", QP failures {st.qp_failures}, missed deadlines {st.missed_deadlines}, "
+             f"step {st.total_time_us:.0f} us") if st else ""
+    end = "\n" if final else "\r"
+    print(f"[run_scenario] {player.scenario.name}: t = {sim_t:5.2f} / "
+          f"{player.scenario.duration:.2f} s sim, {sim_t / max(wall, 1e-9):4.2f}x real time"
+          f"{extra}   ", end=end, flush=True)
+
+
+def _wait_for(executor, predicate, timeout: float, what: str, player=None, t0=None):
+    deadline = time.monotonic() + timeout
+    last = 0.0
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out after {timeout:.0f} s waiting for {what}")
+        executor.spin_once(timeout_sec=0.05)
+        if player is not None and time.monotonic() - last > 0.5:
+            _progress(player, t0)
+            last = time.monotonic()
+
+
+def run_in_process(scenario: Scenario, out: Path, timeout: float | None = None) -> Path:
+    """Play ``scenario`` with every node in this process (tests); returns the bag folder."""
+    from controller_pkg.ros.mcap_recorder import McapRecorder
+    from controller_pkg.ros.parameter_tree import flatten
+    from controller_pkg.ros.qp_controller import QpControllerNode
+    from sim_bridge.sim_bridge_node import SimBridgeNode
+
+    prep = prepare_output(scenario, out)
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    nodes = []
+
+    def overrides(name):
+        flat = flatten(prep["params"][name][name]["ros__parameters"])
+        return [rclpy.parameter.Parameter(k, value=v) for k, v in flat.items()]
+
+    try:
+        recorder = McapRecorder(context=context, parameter_overrides=overrides("mcap_recorder"))
+        sim = SimBridgeNode(context=context, parameter_overrides=overrides("sim_bridge"))
+        player = TimelinePlayer(scenario, context=context)
+        for n in (recorder, sim, player):
+            executor.add_node(n)
+            nodes.append(n)
+        _wait_for(executor, lambda: all(sim.count_subscribers(t) > 0 for t in SIM_TOPICS),
+                  30.0, "the recorder to subscribe")
+        controller = QpControllerNode(context=context,
+                                      parameter_overrides=overrides("qp_controller"))
+        executor.add_node(controller)
+        nodes.append(controller)
+        t0 = time.monotonic()
+        _wait_for(executor, player.ready, 30.0, "the controller's subscriptions")
+        _wait_for(executor, lambda: player.done, timeout or 60.0 + 20.0 * scenario.duration,
+                  "the end of the scenario", player, t0)
+        _progress(player, t0, final=True)
+    finally:
+        for n in nodes:
+            if hasattr(n, "close"):
+                n.close()
+            executor.remove_node(n)
+            n.destroy_node()
+        executor.shutdown()
+        context.try_shutdown()
+    return out / "bag"
+
+
+def _start(cmd: list[str], log: Path) -> subprocess.Popen:
+    with open(log, "w") as f:
+        return subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=os.environ.copy())
+
+
+def _stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout: float = 20.0):
+    if proc.poll() is None:
+        proc.send_signal(sig)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -> Path:
+    """Play ``scenario`` with sim_bridge, qp_controller and mcap_recorder as processes."""
+    prep = prepare_output(scenario, out)
+    files, logs = prep["files"], out / "logs"
+
+    def cmd(exe, name):
+        path = shutil.which(exe)
+        if path is None:
+            raise FileNotFoundError(f"{exe} is not on PATH: source ros_ws/env.sh first")
+        return [path, "--ros-args", "--params-file", str(files[name])]
+
+    procs = {}
+    rclpy.init()
+    player = TimelinePlayer(scenario)
+    executor = SingleThreadedExecutor()
+    executor.add_node(player)
+    try:
+        procs["mcap_recorder"] = _start(cmd("mcap_recorder", "mcap_recorder"),
+                                        logs / "mcap_recorder.log")
+        procs["sim_bridge"] = _start(cmd("sim_bridge", "sim_bridge"), logs / "sim_bridge.log")
+
+        def recorder_ready():
+            for name, p in procs.items():
+                if p.poll() is not None:
+                    raise RuntimeError(f"{name} exited with code {p.returncode}; see "
+                                       f"{logs / (name + '.log')}")
+            infos = [player.get_subscriptions_info_by_topic(t) for t in SIM_TOPICS]
+            return all(any(i.node_name == "mcap_recorder" for i in info) for info in infos)
+
+        _wait_for(executor, recorder_ready, 60.0, "sim_bridge and mcap_recorder")
+        procs["qp_controller"] = _start(cmd("qp_controller", "qp_controller"),
+                                        logs / "qp_controller.log")
+        t0 = time.monotonic()
+
+        def running():
+            for name, p in procs.items():
+                if p.poll() is not None:
+                    raise RuntimeError(f"{name} exited with code {p.returncode}; see "
+                                       f"{logs / (name + '.log')}")
+            return player.done
+
+        _wait_for(executor, lambda: player.ready() or running(), 60.0, "the controller")
+        _wait_for(executor, running, timeout or 60.0 + 20.0 * scenario.duration,
+                  "the end of the scenario", player, t0)
+        _progress(player, t0, final=True)
+    finally:
+        # The recorder first, cleanly (it finishes the file on SIGINT), then the others.
+        if "mcap_recorder" in procs:
+            _stop(procs["mcap_recorder"], signal.SIGINT, 30.0)
+        for name in ("qp_controller", "sim_bridge"):
+            if name in procs:
+                _stop(procs[name], signal.SIGINT, 10.0)
+        player.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown()
+    return out / "bag"
+
+
+def analyze_run(out: Path) -> int:
+    """Run the analysis on a finished run folder (metrics.json and plots inside it)."""
+    from controller_pkg.analysis.analyze import main as analyze_main
+
+    return analyze_main([str(out), "--out", str(out)])
+
+
+def main(argv=None) -> int:
+    """Console script entry point."""
+    parser = argparse.ArgumentParser(prog="run_scenario", description=__doc__.split("\n")[0])
+    parser.add_argument("scenario", help="scenario file (scenarios/*.yaml)")
+    parser.add_argument("--formulation", help="formulation of the constraints marked "
+                        "'selected' (adaptive_gains, velocity_damper, viability)")
+    parser.add_argument("--out", help="output folder (default runs/<name>_<formulation>)")
+    parser.add_argument("--in-process", action="store_true",
+                        help="run every node in this process instead of separate processes")
+    parser.add_argument("--realtime", action="store_true",
+                        help="run the simulator paced by the wall clock instead of lockstep")
+    parser.add_argument("--no-analysis", action="store_true", help="record only")
+    args = parser.parse_args(argv if argv is not None else rclpy.utilities.remove_ros_args()[1:])
+    try:
+        scenario = load_scenario(args.scenario, args.formulation)
+    except ConfigurationError as exc:
+        print(f"run_scenario: {args.scenario}: {exc}", file=sys.stderr)
+        return 2
+    if args.realtime:
+        scenario = Scenario(**{**scenario.__dict__, "sim": {**scenario.sim, "mode": "realtime"}})
+    out = Path(args.out or f"runs/{scenario.name}_{scenario.formulation}")
+    run = run_in_process if args.in_process else run_processes
+    try:
+        run(scenario, out)
+    except (TimeoutError, RuntimeError, FileNotFoundError, ConfigurationError) as exc:
+        print(f"\nrun_scenario: {scenario.name} failed: {exc}", file=sys.stderr)
+        return 1
+    print(f"[run_scenario] recorded {out / 'bag'}")
+    if args.no_analysis:
+        return 0
+    return analyze_run(out)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
