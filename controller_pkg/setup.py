@@ -30,6 +30,7 @@ setup(
             "mcap_recorder = controller_pkg.ros.mcap_recorder:main",
             "bag_replay = controller_pkg.ros.bag_replay:main",
             "mcap_recover = controller_pkg.recording.recover:main",
+            "analyze = controller_pkg.analysis.analyze:main",
         ],
     },
 )

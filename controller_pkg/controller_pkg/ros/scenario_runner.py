@@ -63,9 +63,15 @@ class TimelinePlayer(Node):
         return self.sim_time >= self.t_end
 
     def ready(self) -> bool:
-        """True when every event publisher has its subscriber (the controller)."""
+        """True when the controller subscribes to every event topic (not just the recorder)."""
         pubs = [self.bounds, *self.targets.values()] if self.scenario.timeline else []
-        return all(p.get_subscription_count() > 0 for p in pubs)
+        for p in pubs:
+            infos = self.get_subscriptions_info_by_topic(p.topic_name)
+            # Seen in the graph, and matched by this publisher (else a message could be lost).
+            if not any(i.node_name == "qp_controller" for i in infos) \
+                    or p.get_subscription_count() < len(infos):
+                return False
+        return True
 
     def on_status(self, msg: ControllerStatus):
         """Keep the controller's latest status for the progress line."""
