@@ -37,6 +37,7 @@ from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatte
 #: hands where they are (their targets come by topic).
 DEFAULT_TASKS = {
     "posture": {"type": "posture", "kp": 10.0, "weight": 1.0},
+    "com": {"type": "com", "kp": 10.0, "weight": 100.0},
     "right_hand": {"type": "frame_position", "frame": "r_wrist", "kp": 50.0, "weight": 100.0},
 }
 

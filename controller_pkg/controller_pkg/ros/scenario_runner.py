@@ -56,11 +56,13 @@ class TimelinePlayer(Node):
                 self.targets[e.task] = self.create_publisher(
                     kind, f"/controller/targets/{e.task}", 10)
         self.fired: list[tuple[float, str]] = []
+        #: events fire only once armed (the controller is subscribed): none can be lost
+        self.armed = False
 
     @property
     def done(self) -> bool:
-        """True once the simulator reached the end of the scenario."""
-        return self.sim_time >= self.t_end
+        """True once the simulator reached the end of the scenario (after arming)."""
+        return self.armed and self.sim_time >= self.t_end
 
     def ready(self) -> bool:
         """True when the controller subscribes to every event topic (not just the recorder)."""
@@ -80,7 +82,8 @@ class TimelinePlayer(Node):
     def on_clock(self, msg: Clock):
         """Fire every event due at this sim time."""
         self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
-        while self.pending and STATE0_TIME + self.pending[0].t <= self.sim_time + 1e-9:
+        while (self.armed and self.pending
+               and STATE0_TIME + self.pending[0].t <= self.sim_time + 1e-9):
             self.fire(self.pending.pop(0))
 
     def fire(self, e):
@@ -97,6 +100,8 @@ class TimelinePlayer(Node):
             self.bounds.publish(BoundCommand(constraint_name=e.constraint, row=e.row,
                                              bound=e.value, rate=e.rate))
         self.fired.append((self.sim_time, e.kind))
+        self.get_logger().info(f"t = {self.sim_time - STATE0_TIME:.3f} s: {e.kind} event "
+                               f"(scheduled at {e.t:.3f} s)")
 
 
 def prepare_output(scenario: Scenario, out: Path) -> dict:
@@ -182,6 +187,7 @@ def run_in_process(scenario: Scenario, out: Path, timeout: float | None = None) 
         nodes.append(controller)
         t0 = time.monotonic()
         _wait_for(executor, player.ready, 30.0, "the controller's subscriptions")
+        player.armed = True
         _wait_for(executor, lambda: player.done, timeout or 60.0 + 20.0 * scenario.duration,
                   "the end of the scenario", player, t0)
         _progress(player, t0, final=True)
@@ -253,6 +259,7 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -
             return player.done
 
         _wait_for(executor, lambda: player.ready() or running(), 60.0, "the controller")
+        player.armed = True
         _wait_for(executor, running, timeout or 60.0 + 20.0 * scenario.duration,
                   "the end of the scenario", player, t0)
         _progress(player, t0, final=True)
