@@ -98,3 +98,27 @@ def test_ivc_velocity_bound_holds_with_gamma_10(tmp_path_factory):
 def test_scenario_files_are_valid(name):
     s = load_scenario(f"{SCENARIOS}/{name}.yaml")
     assert s.duration > 0 and s.timeline
+
+
+def test_ivb_com_polygon_and_shoulder_limits_together(tmp_path_factory):
+    a = run(tmp_path_factory, "ivb_com_joint_limits", "adaptive_gains")
+    m = a.metrics
+    com = rows(a, "com_polygon")
+    shoulder = rows(a, "left_shoulder")
+    for r in com + shoulder:
+        v = r.velocity_at_bound
+        print(f"{r.constraint}/{r.row}: min h {r.min_h:.5f} {r.unit}, violation "
+              f"{r.max_violation:.5f} {r.unit}, v@bound {v if v is None else round(v, 5)}, "
+              f"active {r.time_active:.2f} s")
+    assert m.qp_failures == 0
+    base_z = a.run.truth.q[:, 2]
+    assert base_z.min() > base_z[0] - 0.02  # no fall
+    # Joint limits: reached (active) and held within the paper's 0.01 rad, at rest.
+    hit = [r for r in shoulder if r.time_active > 1.0]
+    assert {r.row for r in hit} == {"L_SHOULDER_R:upper", "L_SHOULDER_P:lower"}
+    for r in hit:
+        assert r.max_violation <= 0.01
+        assert r.velocity_at_bound is not None and r.velocity_at_bound < 0.01
+    # CoM: the paper reports <= 2 mm brief overshoots on HRP-4; here the left-arm swing with
+    # ankle compliance gives about 10 mm (a known gap, see the scenario file): bound it.
+    assert max(r.max_violation for r in com) < 0.015
