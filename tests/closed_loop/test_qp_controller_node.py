@@ -168,7 +168,7 @@ def test_bad_input_is_rejected_and_the_controller_keeps_running(ros_context, exe
 
     cycles = ctl.cycles
     assert loop.run_for(0.5)
-    assert ctl.cycles >= cycles + 100 and ctl.qp_failures == 0
+    assert ctl.cycles >= cycles + 95 and ctl.qp_failures == 0  # 100 states, some in flight
 
 
 @pytest.mark.parametrize(("params", "name"), [
