@@ -26,13 +26,13 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
 )
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import SetBool, Trigger
 
+from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from sim_bridge.errors import CommandRejected, SimulatorConfigurationError, SimulatorError
 from sim_bridge.parameters import PARAMETERS, load_robot, simulator_config, validate
 from sim_bridge.simulator import Simulator
@@ -318,23 +318,6 @@ class SimBridgeNode(Node):
         return response
 
 
-def make_executor(kind: str = "events", context=None):
-    """The executor to spin the node: rclpy's EventsExecutor when available, else single-threaded.
-
-    Args:
-        kind: "events" or "single_threaded".
-        context: rclpy context (None: the default one).
-    """
-    if kind == "events":
-        try:
-            from rclpy.experimental import EventsExecutor
-        except ImportError:
-            pass
-        else:
-            return EventsExecutor(context=context)
-    return SingleThreadedExecutor(context=context)
-
-
 def main(args=None) -> int:
     """Console script ``sim_bridge``: ``sim_bridge --ros-args --params-file FILE.yaml``."""
     from controller_pkg.errors import ControllerError
@@ -345,18 +328,11 @@ def main(args=None) -> int:
         node = SimBridgeNode()
         executor = make_executor(node.params["executor"], node.context)
         executor.add_node(node)
-        # spin_once in a loop: EventsExecutor.spin() of rclpy 7.1 stalls after a few events
-        while node.context.ok():
-            try:
-                executor.spin_once(timeout_sec=0.1)
-            except Exception:
-                if node.context.ok():
-                    raise
-                break  # shut down (SIGINT/SIGTERM) while a callback was publishing
+        spin_until_shutdown(executor, node.context)
     except (SimulatorError, ControllerError) as exc:
         print(f"sim_bridge: {exc}", file=sys.stderr)
         return 1
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except KeyboardInterrupt:
         pass
     finally:
         if node is not None:

@@ -20,7 +20,7 @@ import time
 import rclpy
 from sensor_msgs.msg import JointState
 
-from sim_bridge.sim_bridge_node import make_executor
+from controller_pkg.ros.executors import make_executor
 
 
 def _answer_run(duration: float, extra_params: list[str], executor_kind: str,

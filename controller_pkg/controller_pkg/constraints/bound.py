@@ -25,6 +25,7 @@ class Bound:
         self._target = values.copy()
         self._rate = np.zeros_like(values)
         self._t0 = np.zeros_like(values)
+        self._moving = False  # any ramp set: constant bounds skip the ramp arithmetic
 
     @property
     def size(self) -> int:
@@ -47,9 +48,12 @@ class Bound:
         self._target[rows] = value
         self._rate[rows] = rate
         self._t0[rows] = t
+        self._moving = bool(np.any(self._rate > 0.0))
 
     def value(self, t: float) -> np.ndarray:
         """b(t), shape (m,)."""
+        if not self._moving:
+            return self._target.copy()
         step = self._rate == 0.0
         out = np.where(step, self._target, self._start)
         moving = ~step
@@ -62,6 +66,8 @@ class Bound:
     def rate(self, t: float) -> np.ndarray:
         """bd(t), shape (m,): the ramp rate while moving, 0 otherwise."""
         out = np.zeros(self.size)
+        if not self._moving:
+            return out
         moving = self._rate > 0.0
         if np.any(moving):
             delta = self._target[moving] - self._start[moving]

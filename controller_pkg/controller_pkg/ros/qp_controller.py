@@ -31,6 +31,7 @@ from controller_pkg.config import build_controller
 from controller_pkg.errors import ControllerError
 from controller_pkg.robot_model import JVRC1_FINGER_JOINTS, RobotModel
 from controller_pkg.ros import conversions as conv
+from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
 
 #: Controller configuration used when the params file has no ``tasks``: stand and hold both
@@ -355,10 +356,10 @@ def main(args=None):
         print(f"qp_controller: invalid configuration: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    executor = make_executor("events", node.context)
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
-    except KeyboardInterrupt:
-        pass
+        spin_until_shutdown(executor, node.context)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -25,6 +25,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool
 
 from constraint_msgs.msg import BoundCommand, ControllerStatus
 from controller_pkg.errors import ConfigurationError
@@ -49,6 +50,7 @@ class TimelinePlayer(Node):
         self.create_subscription(Clock, "/clock", self.on_clock, 100)
         self.create_subscription(ControllerStatus, "/controller/status", self.on_status, 10)
         self.bounds = self.create_publisher(BoundCommand, "/controller/bounds", 10)
+        self.pause_client = self.create_client(SetBool, "/sim/pause")
         self.targets = {}
         for e in scenario.timeline:
             if e.task and e.task not in self.targets:
@@ -102,6 +104,17 @@ class TimelinePlayer(Node):
         self.fired.append((self.sim_time, e.kind))
         self.get_logger().info(f"t = {self.sim_time - STATE0_TIME:.3f} s: {e.kind} event "
                                f"(scheduled at {e.t:.3f} s)")
+
+
+def set_paused(executor, player: TimelinePlayer, paused: bool, timeout: float = 30.0):
+    """Pause or resume the simulator.
+
+    The controller starts while the simulator is paused, so the timeline is armed before
+    state 0 is answered: no event is late or lost.
+    """
+    _wait_for(executor, player.pause_client.service_is_ready, timeout, "the /sim/pause service")
+    future = player.pause_client.call_async(SetBool.Request(data=paused))
+    _wait_for(executor, future.done, timeout, "the /sim/pause answer")
 
 
 def prepare_output(scenario: Scenario, out: Path) -> dict:
@@ -181,6 +194,7 @@ def run_in_process(scenario: Scenario, out: Path, timeout: float | None = None) 
             nodes.append(n)
         _wait_for(executor, lambda: all(sim.count_subscribers(t) > 0 for t in SIM_TOPICS),
                   30.0, "the recorder to subscribe")
+        set_paused(executor, player, True)
         controller = QpControllerNode(context=context,
                                       parameter_overrides=overrides("qp_controller"))
         executor.add_node(controller)
@@ -188,6 +202,7 @@ def run_in_process(scenario: Scenario, out: Path, timeout: float | None = None) 
         t0 = time.monotonic()
         _wait_for(executor, player.ready, 30.0, "the controller's subscriptions")
         player.armed = True
+        set_paused(executor, player, False)
         _wait_for(executor, lambda: player.done, timeout or 60.0 + 20.0 * scenario.duration,
                   "the end of the scenario", player, t0)
         _progress(player, t0, final=True)
@@ -247,6 +262,7 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -
             return all(any(i.node_name == "mcap_recorder" for i in info) for info in infos)
 
         _wait_for(executor, recorder_ready, 60.0, "sim_bridge and mcap_recorder")
+        set_paused(executor, player, True)
         procs["qp_controller"] = _start(cmd("qp_controller", "qp_controller"),
                                         logs / "qp_controller.log")
         t0 = time.monotonic()
@@ -260,6 +276,7 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -
 
         _wait_for(executor, lambda: player.ready() or running(), 60.0, "the controller")
         player.armed = True
+        set_paused(executor, player, False)
         _wait_for(executor, running, timeout or 60.0 + 20.0 * scenario.duration,
                   "the end of the scenario", player, t0)
         _progress(player, t0, final=True)

@@ -1,0 +1,39 @@
+"""The executor the project's nodes spin in, and the loop that spins it until shutdown."""
+
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+
+def make_executor(kind: str = "events", context=None):
+    """The EventsExecutor when rclpy has it (about 10x less overhead per callback).
+
+    Falls back to the single-threaded executor.
+
+    Args:
+        kind: "events" or "single_threaded".
+        context: rclpy context (None: the default one).
+    """
+    if kind == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            pass
+        else:
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def spin_until_shutdown(executor, context) -> None:
+    """Spin until the context shuts down (SIGINT/SIGTERM) or KeyboardInterrupt.
+
+    ``spin_once`` in a loop: EventsExecutor.spin() of rclpy 7.1 stalls after a few events.
+    """
+    try:
+        while context.ok():
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except Exception:
+                if context.ok():
+                    raise
+                break  # shut down while a callback was publishing
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
