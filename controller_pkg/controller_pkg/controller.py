@@ -126,6 +126,8 @@ def _margin(formulation, m: int) -> np.ndarray:
         h_d = getattr(formulation, "margin", None)
     if h_d is None:
         return np.full(m, np.nan)
+    if isinstance(h_d, float | int):  # the usual scalar margin: np.full is cheaper
+        return np.full(m, float(h_d))
     return np.broadcast_to(np.asarray(h_d, dtype=float), (m,)).copy()
 
 

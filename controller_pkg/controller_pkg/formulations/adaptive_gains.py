@@ -143,15 +143,18 @@ class AdaptiveGains(Formulation):
         h, hd = c.h, c.hd
         inside = h <= self.h_d
         new = inside & ~self._active
-        if np.any(new):
+        if new.any():
             self._kp0[new], self._kv0[new] = activation_gains(
                 h[new], hd[new], self.h_d, self.xi, self.rate_min
             )
-        self._kp0[~inside] = 0.0
-        self._kv0[~inside] = 0.0
+        outside = ~inside
+        if outside.any():
+            self._kp0[outside] = 0.0
+            self._kv0[outside] = 0.0
         self._active = inside
         depth = self.h_d - h
         kp = self._kp0 * (1.0 + self.phi_p * depth)
         kv = self._kv0 * (1.0 + self.phi_v * depth)
-        lower = np.where(inside, -kv * hd - kp * h - c.drift, -np.inf)
+        lower = -kv * hd - kp * h - c.drift
+        lower[outside] = -np.inf
         return FormulationRows(active=inside.copy(), lower=lower, kp=kp, kv=kv)
