@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from controller_pkg.config import build_controller
+from controller_pkg.kinematics import next_stamp
 
 PAIRS = [["WAIST_R_S", "L_ELBOW_P_S"], ["WAIST_R_S", "R_ELBOW_P_S"]]
 PHASES = ("estimate", "kinematics", "assembly", "solve", "total")
@@ -79,11 +80,13 @@ def run(steps: int, eliminate_torque: bool, formulation: str) -> dict:
     out["failures"] = failures
     out["active"] = sum(int(np.sum(c.active)) for c in res.constraints)
     out["rows"] = ctl.builder.layout.n, ctl.builder._C.shape[0]
-    # where the assembly goes: each geometry's evaluate at the final state
+    # where the assembly goes: each geometry's evaluate at the final state, with a fresh stamp
+    # each time so that the per-cycle pair cache does not hide the fcl queries
     geo = {}
     for pair in ctl.builder.constraints:
         ts = []
         for _ in range(200):
+            ctl.kin.stamp = next_stamp()
             t1 = time.perf_counter()
             pair.geometry.evaluate(robot, ctl.kin, steps * dt)
             ts.append((time.perf_counter() - t1) * 1e3)
