@@ -10,6 +10,7 @@ import yaml
 from controller_pkg.config import build_controller
 from controller_pkg.errors import ControllerError
 from controller_pkg.recording import BagWriter, MessageDefinitionSource
+from controller_pkg.ros.parameter_tree import flatten
 from controller_pkg.scenario import parse_scenario
 from sim_bridge.parameters import load_robot, simulator_config, validate
 from sim_bridge.simulator import Simulator
@@ -51,17 +52,6 @@ SCENARIO = {
     ],
     "analysis": {"noise_floor": 1.0e-3},
 }
-
-
-def _flatten(tree, prefix=""):
-    out = {}
-    for k, v in tree.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(_flatten(v, key + "."))
-        else:
-            out[key] = v
-    return out
 
 
 @functools.cache
@@ -133,7 +123,7 @@ def make_run(folder: Path, raw: dict = SCENARIO) -> Path:
     Writes ``folder/bag/`` and ``folder/scenario.yaml``; returns ``folder``.
     """
     scenario = parse_scenario(raw)
-    values = validate(_flatten(scenario.sim))
+    values = validate(flatten(scenario.sim))
     robot = load_robot(values)
     sim = Simulator(robot, simulator_config(values, robot.joint_names))
     ctl = build_controller(_flattened_pairs(scenario.controller), robot)
