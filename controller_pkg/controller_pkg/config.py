@@ -6,7 +6,8 @@ Schema (every key optional unless marked; ranges are checked, errors name the pa
     integration: reference          # reference | measured (how q* is integrated)
     estimator:
       yaw: kinematics               # kinematics | imu
-      base_velocity: contact_jacobian   # contact_jacobian | gyro | finite_difference
+      base_velocity: gyro           # gyro | contact_jacobian | finite_difference; gyro keeps
+                                    # the base rate consistent with the IMU tilt when ankles flex
       velocity_cutoff_hz: 0.0       # joint velocity low-pass [Hz], >= 0 (0: none)
       ground_height: 0.0            # [m]
       initial_base_xy: [0.0, 0.0]   # [m]
@@ -207,7 +208,7 @@ def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controlle
         robot, anchors,
         yaw=_choice(ecfg, "yaw", "estimator", YAW_SOURCES, "kinematics"),
         base_velocity=_choice(ecfg, "base_velocity", "estimator", BASE_VELOCITY_SOURCES,
-                              "contact_jacobian"),
+                              "gyro"),
         velocity_cutoff_hz=_number(ecfg, "velocity_cutoff_hz", "estimator", 0.0, low=0.0),
         ground_height=_number(ecfg, "ground_height", "estimator", 0.0),
         initial_base_xy=ecfg.get("initial_base_xy", (0.0, 0.0)),
