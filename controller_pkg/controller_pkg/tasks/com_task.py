@@ -5,7 +5,7 @@ import numpy as np
 from controller_pkg.errors import TaskDefinitionError
 from controller_pkg.kinematics import KinematicsState
 from controller_pkg.robot_model import RobotModel
-from controller_pkg.tasks.task import Task
+from controller_pkg.tasks.task import Task, checked_point
 
 
 class ComTask(Task):
@@ -33,10 +33,7 @@ class ComTask(Task):
         self.target = None if target is None else self._checked(target)
 
     def _checked(self, target) -> np.ndarray:
-        target = np.asarray(target, dtype=float)
-        if target.shape != (3,) or not np.all(np.isfinite(target)):
-            raise TaskDefinitionError(f"{self.name}.target", "expected 3 finite values [m]")
-        return target.copy()
+        return checked_point(target, f"{self.name}.target")
 
     def set_target(self, target) -> None:
         """New CoM position in [m], shape (3,) (uncontrolled axes ignored)."""

@@ -3,10 +3,9 @@
 import numpy as np
 import pinocchio as pin
 
-from controller_pkg.errors import TaskDefinitionError
 from controller_pkg.kinematics import KinematicsState
 from controller_pkg.robot_model import RobotModel
-from controller_pkg.tasks.task import Task
+from controller_pkg.tasks.task import Task, checked_point
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -38,10 +37,7 @@ class FramePositionTask(Task):
         self.target = None if target is None else self._checked(target)
 
     def _checked(self, target) -> np.ndarray:
-        target = np.asarray(target, dtype=float)
-        if target.shape != (3,) or not np.all(np.isfinite(target)):
-            raise TaskDefinitionError(f"{self.name}.target", "expected 3 finite values [m]")
-        return target.copy()
+        return checked_point(target, f"{self.name}.target")
 
     def set_target(self, target) -> None:
         """New world position in [m], shape (3,)."""

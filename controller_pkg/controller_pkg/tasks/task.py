@@ -49,6 +49,14 @@ def _per_row(value, size: int, parameter: str, minimum: float = 0.0) -> np.ndarr
     return arr.copy()
 
 
+def checked_point(target, parameter: str) -> np.ndarray:
+    """A world point target: 3 finite values in [m], as a new array, or TaskDefinitionError."""
+    target = np.asarray(target, dtype=float)
+    if target.shape != (3,) or not np.all(np.isfinite(target)):
+        raise TaskDefinitionError(parameter, "expected 3 finite values [m]")
+    return target.copy()
+
+
 class Task(ABC):
     r"""A task: error e of a quantity, its Jacobian J and drift, a PD law u = -P e - D ed.
 
