@@ -1,7 +1,8 @@
 """The per-cycle step of the closed-loop QP controller: estimate, build, solve, integrate."""
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property, partial
 
 import numpy as np
 
@@ -99,7 +100,8 @@ class StepResult:
         t: time of the step in [s].
         command: the joint command.
         times: phase durations.
-        constraints: state of every constraint.
+        constraints: state of every constraint (built when first read; read it before the
+            next step, whose build may reuse the rows' arrays).
         qp_status: the solver's status text.
         qp_iterations: solver iterations.
         state: the estimated state the QP was built from.
@@ -111,13 +113,25 @@ class StepResult:
     t: float
     command: JointCommand
     times: PhaseTimes
-    constraints: tuple[ConstraintState, ...]
     qp_status: str
     qp_iterations: int
     state: EstimatedState
     vdot: np.ndarray
     forces: np.ndarray
     resynchronised: bool
+    #: (static part per constraint, that cycle's (rows, formulation rows)), for `constraints`
+    _records: tuple = field(repr=False, compare=False)
+
+    @cached_property
+    def constraints(self) -> tuple[ConstraintState, ...]:
+        """State of every constraint, built on first access (most cycles publish none)."""
+        return tuple(
+            ConstraintState(name, geometry, formulation, rows.kind.value, rows.row_names,
+                            frows.active, rows.h, rows.hd, rows.value, rows.bound,
+                            rows.bound_rate, frows.kp, frows.kv, margin(rows.h.size))
+            for (name, geometry, formulation, margin), (rows, frows) in zip(*self._records,
+                                                                          strict=True)
+        )
 
 
 def _margin(formulation, m: int) -> np.ndarray:
@@ -245,16 +259,14 @@ class Controller:
         self._resync, self._started = False, True
         command = JointCommand(self.robot.joint_names, q_cmd.copy(), qd_cmd.copy(), tau.copy())
         self._last = command
-        states = []
-        for pair, (rows, frows) in zip(self.builder.constraints, problem.constraint_rows,
-                                       strict=True):
-            states.append(ConstraintState(
-                pair.name, pair.geometry.geometry_name, pair.formulation.formulation_name,
-                rows.kind.value, rows.row_names, frows.active, rows.h, rows.hd, rows.value,
-                rows.bound, rows.bound_rate, frows.kp, frows.kv,
-                _margin(pair.formulation, rows.h.size),
-            ))
+        # the ConstraintState records are built only when read (StepResult.constraints)
+        static = tuple(
+            (p.name, p.geometry.geometry_name, p.formulation.formulation_name,
+             partial(_margin, p.formulation))
+            for p in self.builder.constraints
+        )
         t5 = time.perf_counter()
         times = PhaseTimes(t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t0)
-        return StepResult(float(t), command, times, tuple(states), sol.status, sol.iterations,
-                          state, vdot.copy(), forces.copy(), resync)
+        return StepResult(float(t), command, times, sol.status, sol.iterations,
+                          state, vdot.copy(), forces.copy(), resync,
+                          (static, problem.constraint_rows))

@@ -21,6 +21,13 @@ YAW_SOURCES = ("kinematics", "imu")
 BASE_VELOCITY_SOURCES = ("contact_jacobian", "gyro", "finite_difference")
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (``np.cross`` costs about 35 us on such small inputs)."""
+    return np.array([
+        a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
+    ])
+
+
 def _rot_z(psi: float) -> np.ndarray:
     c, s = math.cos(psi), math.sin(psi)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -213,12 +220,12 @@ class KinematicInertialEstimator(StateEstimator):
         # joints alone give (local frame), so nu = -Ad(bTa) V_a; averaged over the anchors
         data = self._data
         nu = np.zeros(6)
+        omega = self._base_imu.rotation @ gyro
         for a, bTa in zip(active, base_anchor, strict=True):
             Va = a.joint_to_anchor.actInv(data.v[a.joint_id])
             if self.base_velocity_source == "gyro":
-                omega = self._base_imu.rotation @ gyro
                 # base-frame velocity of the anchor point: lin + omega x p + R Va.linear = 0
-                lin = -np.cross(omega, bTa.translation) - bTa.rotation @ Va.linear
+                lin = -_cross(omega, bTa.translation) - bTa.rotation @ Va.linear
                 nu[:3] += lin
                 nu[3:] += omega
             else:
