@@ -10,8 +10,13 @@ from controller_pkg.constraints.constraint import (
     ConstraintKind,
     ConstraintRows,
 )
-from controller_pkg.constraints.validation import check_keys, get_str_list, get_vector
-from controller_pkg.errors import ConstraintDefinitionError, JointNotFound
+from controller_pkg.constraints.validation import (
+    check_keys,
+    get_str_list,
+    get_vector,
+    joint_indices,
+)
+from controller_pkg.errors import ConstraintDefinitionError
 from controller_pkg.kinematics import KinematicsState
 from controller_pkg.robot_model import RobotModel
 
@@ -42,12 +47,7 @@ class JointPositionBounds(ConstraintGeometry):
         margin=0.0,
     ):
         joints = list(joints)
-        if not joints or len(set(joints)) != len(joints):
-            raise ConstraintDefinitionError(f"{name}.joints", "need distinct joint names")
-        try:
-            idx = np.array([robot.joint_index(j) for j in joints], dtype=int)
-        except JointNotFound as exc:
-            raise ConstraintDefinitionError(f"{name}.joints", str(exc)) from None
+        idx = joint_indices(robot, joints, name)
         n = len(joints)
 
         def vec(value, default, field):

@@ -10,8 +10,14 @@ from controller_pkg.constraints.constraint import (
     ConstraintKind,
     ConstraintRows,
 )
-from controller_pkg.constraints.validation import check_keys, get_float, get_str_list, get_vector
-from controller_pkg.errors import ConstraintDefinitionError, JointNotFound
+from controller_pkg.constraints.validation import (
+    check_keys,
+    get_float,
+    get_str_list,
+    get_vector,
+    joint_indices,
+)
+from controller_pkg.errors import ConstraintDefinitionError
 from controller_pkg.kinematics import KinematicsState
 from controller_pkg.robot_model import RobotModel
 
@@ -40,12 +46,7 @@ class JointVelocityBounds(ConstraintGeometry):
         self, name: str, robot: RobotModel, joints: Sequence[str], v_max=None, scale: float = 1.0,
     ):
         joints = list(joints)
-        if not joints or len(set(joints)) != len(joints):
-            raise ConstraintDefinitionError(f"{name}.joints", "need distinct joint names")
-        try:
-            idx = np.array([robot.joint_index(j) for j in joints], dtype=int)
-        except JointNotFound as exc:
-            raise ConstraintDefinitionError(f"{name}.joints", str(exc)) from None
+        idx = joint_indices(robot, joints, name)
         n = len(joints)
         vmax = robot.limits.v_max[idx] if v_max is None else v_max
         vmax = np.broadcast_to(np.asarray(vmax, dtype=float), (n,)).copy()

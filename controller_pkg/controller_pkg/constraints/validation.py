@@ -4,7 +4,7 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from controller_pkg.errors import ConstraintDefinitionError
+from controller_pkg.errors import ConstraintDefinitionError, JointNotFound
 
 #: Keys a combined constraint config may carry that the class itself does not read.
 PASS_THROUGH_KEYS = frozenset({"type", "formulation"})
@@ -136,3 +136,18 @@ def get_vector(
             raise ConstraintDefinitionError(f"{where}.{key}", "required field is missing")
         return default
     return as_vector(cfg[key], f"{where}.{key}", size, allow_scalar)
+
+
+def joint_indices(robot, joints, name: str) -> np.ndarray:
+    """Indices of distinct, existing joints in the model's joint vector.
+
+    Raises:
+        ConstraintDefinitionError: naming ``<name>.joints`` (and the joints that exist).
+    """
+    joints = list(joints)
+    if not joints or len(set(joints)) != len(joints):
+        raise ConstraintDefinitionError(f"{name}.joints", "need distinct joint names")
+    try:
+        return np.array([robot.joint_index(j) for j in joints], dtype=int)
+    except JointNotFound as exc:
+        raise ConstraintDefinitionError(f"{name}.joints", str(exc)) from None

@@ -42,6 +42,9 @@ DEFAULT_TASKS = {
     "right_hand": {"type": "frame_position", "frame": "r_wrist", "kp": 50.0, "weight": 100.0},
 }
 
+#: Node options that may change at run time.
+RUNTIME_OPTIONS = ("targets.max_distance", "publish_constraints", "log_throttle")
+
 #: Task gains that may change at run time (``-p`` / parameter services); others are read-only.
 RUNTIME_TASK_FIELDS = ("kp", "kd", "weight")
 
@@ -112,6 +115,8 @@ class QpControllerNode(Node):
             "publish /controller/constraints every cycle", read_only=False))
         self.declare_parameter("log_throttle", 1.0, desc(
             "minimum time between two identical warnings [s]", 0.0, 60.0, read_only=False))
+        # Read once here and kept current by on_set_parameters: not looked up every cycle.
+        self.options = {n: self.get_parameter(n).value for n in RUNTIME_OPTIONS}
 
     def _load_robot(self) -> RobotModel:
         urdf = self.get_parameter("robot.urdf_path").value
@@ -160,6 +165,7 @@ class QpControllerNode(Node):
             if reason:
                 self.get_logger().warning(f"parameter rejected: {reason}")
                 return SetParametersResult(successful=False, reason=reason)
+        self.options.update({p.name: p.value for p in params if p.name in RUNTIME_OPTIONS})
         return SetParametersResult(successful=True)
 
     def _set_task_gain(self, task_name: str, field: str, value) -> str:
@@ -184,7 +190,7 @@ class QpControllerNode(Node):
         self.rejected += 1
         self.last_error = text
         self.get_logger().warning(
-            text, throttle_duration_sec=self.get_parameter("log_throttle").value)
+            text, throttle_duration_sec=self.options["log_throttle"])
 
     def on_imu(self, msg: Imu):
         """Keep the latest IMU reading (checked)."""
@@ -222,7 +228,7 @@ class QpControllerNode(Node):
             self._warn(f"target for '{task.name}' rejected: point is NaN/Inf")
             return
         base = self.controller.kin.q[0:3]
-        reach = self.get_parameter("targets.max_distance").value
+        reach = self.options["targets.max_distance"]
         dist = float(np.linalg.norm(p - base))
         if dist > reach:
             self._warn(f"target for '{task.name}' rejected: point {p.round(3).tolist()} is "
@@ -310,7 +316,7 @@ class QpControllerNode(Node):
             self._publish_hold(stamp, str(exc))
             return
         self._answer(conv.joint_command(stamp, result.command))
-        if self.get_parameter("publish_constraints").value:
+        if self.options["publish_constraints"]:
             self.pub_constraints.publish(conv.constraint_states(stamp, result.constraints))
         self.pub_base.publish(conv.estimated_base(stamp, result.state.q, result.state.v))
         total = time.perf_counter() - t_start

@@ -253,11 +253,14 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -
                                         logs / "mcap_recorder.log")
         procs["sim_bridge"] = _start(cmd("sim_bridge", "sim_bridge"), logs / "sim_bridge.log")
 
-        def recorder_ready():
+        def check_alive():
             for name, p in procs.items():
                 if p.poll() is not None:
                     raise RuntimeError(f"{name} exited with code {p.returncode}; see "
                                        f"{logs / (name + '.log')}")
+
+        def recorder_ready():
+            check_alive()
             infos = [player.get_subscriptions_info_by_topic(t) for t in SIM_TOPICS]
             return all(any(i.node_name == "mcap_recorder" for i in info) for info in infos)
 
@@ -268,10 +271,7 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -
         t0 = time.monotonic()
 
         def running():
-            for name, p in procs.items():
-                if p.poll() is not None:
-                    raise RuntimeError(f"{name} exited with code {p.returncode}; see "
-                                       f"{logs / (name + '.log')}")
+            check_alive()
             return player.done
 
         _wait_for(executor, lambda: player.ready() or running(), 60.0, "the controller")
