@@ -8,7 +8,7 @@ import numpy as np
 
 from controller_pkg.errors import ConfigurationError, ControllerError
 from controller_pkg.estimator.estimator import EstimatedState, ImuReading, StateEstimator
-from controller_pkg.kinematics import KinematicsState, update_dynamics, update_kinematics
+from controller_pkg.kinematics import KinematicsState, update_kinematics
 from controller_pkg.qp.proxqp_solver import ProxQpSolver
 from controller_pkg.qp.qp_builder import QpBuilder
 from controller_pkg.qp.qp_solver import QpSolver
@@ -231,8 +231,7 @@ class Controller:
             imu = ImuReading(*imu)
         state = self.estimator.estimate(t, joint_positions, imu)
         t1 = time.perf_counter()
-        kin = update_kinematics(self.robot, self.kin, state.q, state.v)
-        update_dynamics(self.robot, kin)
+        kin = update_kinematics(self.robot, self.kin, state.q, state.v, dynamics=True)
         t2 = time.perf_counter()
         resync = self._resync or self.integration == "measured"
         if self._resync or not self._started:

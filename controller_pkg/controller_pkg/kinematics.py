@@ -44,17 +44,27 @@ def next_stamp() -> int:
     return next(_STAMPS)
 
 
-def update_kinematics(robot: RobotModel, kin: KinematicsState, q: np.ndarray, v: np.ndarray):
-    """Recompute ``kin`` at (q, v) in place and return it."""
+def update_kinematics(robot: RobotModel, kin: KinematicsState, q: np.ndarray, v: np.ndarray,
+                      dynamics: bool = False):
+    """Recompute ``kin`` at (q, v) in place and return it.
+
+    With ``dynamics`` the terms of :func:`update_dynamics` are filled too, in one pass
+    (``computeAllTerms``: about 10 us less than kinematics then dynamics).
+    """
     model, data = robot.model, kin.data
     kin.q, kin.v = q, v
     kin.stamp = next(_STAMPS)
-    pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
-    pin.computeJointJacobians(model, data, q)
+    if dynamics:
+        # placements, velocities, accelerations at vdot = 0, J, M, nle, com, vcom, Jcom
+        pin.computeAllTerms(model, data, q, v)
+    else:
+        pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+        pin.computeJointJacobians(model, data)  # at the placements just computed
+        pin.jacobianCenterOfMass(model, data, False)  # reuses the joint Jacobians above
     pin.computeJointJacobiansTimeVariation(model, data, q, v)
     pin.updateFramePlacements(model, data)
-    pin.centerOfMass(model, data, q, v, np.zeros(model.nv))
-    pin.jacobianCenterOfMass(model, data, False)  # reuses the joint Jacobians above
+    # com, vcom and acom (at vdot = 0) from the placements, velocities and accelerations above
+    pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
     return kin
 
 

@@ -1,5 +1,6 @@
 """Base of state estimators: sensor readings in, full floating-base state out."""
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -38,6 +39,9 @@ class EstimatedState:
 
 def checked_vector(value, size: int, what: str) -> np.ndarray:
     """``value`` as a finite float vector of ``size``, or EstimationError naming ``what``."""
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,) \
+            and math.isfinite(value.sum()):
+        return value  # the common case, cheaply (a NaN or Inf makes the sum non-finite)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:

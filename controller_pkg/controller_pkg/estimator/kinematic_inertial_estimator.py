@@ -23,14 +23,26 @@ BASE_VELOCITY_SOURCES = ("contact_jacobian", "gyro", "finite_difference")
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product of two 3-vectors (``np.cross`` costs about 35 us on such small inputs)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def _quat_mul(a, b) -> tuple[float, float, float, float]:
+    """Hamilton product a * b of two quaternions given as xyzw floats."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
+
+
+def _quat_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """Rotation matrix of the unit quaternion (x, y, z, w), shape (3, 3)."""
     return np.array([
-        a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
     ])
-
-
-def _rot_z(psi: float) -> np.ndarray:
-    c, s = math.cos(psi), math.sin(psi)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 class Anchor:
@@ -49,6 +61,8 @@ class Anchor:
         f = robot.model.frames[self.frame_id]
         self.joint_id = f.parentJoint
         self.joint_to_anchor = f.placement * pin.SE3(np.eye(3), np.asarray(offset, float))
+        self.R_ja = self.joint_to_anchor.rotation.copy()
+        self.p_ja = self.joint_to_anchor.translation.copy()
         self._action_inv = self.joint_to_anchor.inverse().toActionMatrix()
         #: world pose, set when contact begins; None while not anchored
         self.world: pin.SE3 | None = None
@@ -61,6 +75,7 @@ class Anchor:
         if world_pose is not None:
             R = world_pose.rotation
             self.world_yaw = math.atan2(R[1, 0], R[0, 0])
+            self.p_world = world_pose.translation.copy()
 
 
 class KinematicInertialEstimator(StateEstimator):
@@ -120,6 +135,10 @@ class KinematicInertialEstimator(StateEstimator):
         self._vb = np.zeros(robot.nv)
         self._base_imu = self._base_frame_pose(robot.imu_frame_id)
         self._imu_rotated = not np.allclose(self._base_imu.rotation, np.eye(3))
+        self._R_bi = self._base_imu.rotation.copy()
+        # R_b = R_imu R_bi^T: the quaternion of R_bi^T (xyzw), applied on the right
+        qi = pin.Quaternion(self._base_imu.rotation).coeffs()
+        self._imu_to_base = (-float(qi[0]), -float(qi[1]), -float(qi[2]), float(qi[3]))
         self.reset()
 
     def _base_frame_pose(self, frame_id: int) -> pin.SE3:
@@ -156,7 +175,8 @@ class KinematicInertialEstimator(StateEstimator):
         qj = checked_vector(joint_positions, robot.n_joints, "joint_positions")
         quat = checked_vector(imu.quaternion_xyzw, 4, "imu.quaternion_xyzw")
         gyro = checked_vector(imu.gyro, 3, "imu.gyro")
-        norm = math.sqrt(float(quat @ quat))
+        x, y, z, w = quat.tolist()
+        norm = math.sqrt(x * x + y * y + z * z + w * w)
         if abs(norm - 1.0) > 0.1:
             raise EstimationError(f"imu.quaternion_xyzw: not a unit quaternion (norm {norm})")
         if not math.isfinite(t):
@@ -170,64 +190,75 @@ class KinematicInertialEstimator(StateEstimator):
         qb[7:] = qj
         vb[6:] = qd
         pin.forwardKinematics(model, data, qb, vb)  # base at rest: anchor motion from joints
-        base_anchor = [data.oMi[a.joint_id] * a.joint_to_anchor for a in active]
-        # orientation: IMU, then yaw from the anchors
-        x, y, z, w = quat / norm
-        R_b = pin.Quaternion(w, x, y, z).toRotationMatrix()
+        # anchor poses in the base frame, as (R, p) numpy pairs (cheaper than SE3 products)
+        base_anchor = []
+        for a in active:
+            H = data.oMi[a.joint_id].homogeneous
+            R_bj, p_bj = H[:3, :3], H[:3, 3]
+            base_anchor.append((R_bj, R_bj @ a.R_ja, p_bj + R_bj @ a.p_ja))
+        # orientation: IMU (as a quaternion, xyzw floats), then yaw from the anchors
+        x, y, z, w = x / norm, y / norm, z / norm, w / norm
         if self._imu_rotated:
-            R_b = R_b @ self._base_imu.rotation.T
-        anchored = [(a, bTa) for a, bTa in zip(active, base_anchor, strict=True)
+            x, y, z, w = _quat_mul((x, y, z, w), self._imu_to_base)
+        R_b = _quat_matrix(x, y, z, w)
+        anchored = [(a, ba) for a, ba in zip(active, base_anchor, strict=True)
                     if a.world is not None]
         if self.yaw_source == "kinematics" and anchored:
             s_sum = c_sum = 0.0
-            for a, bTa in anchored:
-                Rf = R_b @ bTa.rotation
-                psi = a.world_yaw - math.atan2(Rf[1, 0], Rf[0, 0])
+            for a, (_, R_ba, _) in anchored:
+                col = R_ba[:, 0]
+                psi = a.world_yaw - math.atan2(float(R_b[1] @ col), float(R_b[0] @ col))
                 s_sum += math.sin(psi)
                 c_sum += math.cos(psi)
-            R_b = _rot_z(math.atan2(s_sum, c_sum)) @ R_b
+            half = 0.5 * math.atan2(s_sum, c_sum)
+            x, y, z, w = _quat_mul((0.0, 0.0, math.sin(half), math.cos(half)), (x, y, z, w))
+            R_b = _quat_matrix(x, y, z, w)
         # position from the anchored feet, or initial placement
         if anchored:
             p_b = np.zeros(3)
-            for a, bTa in anchored:
-                p_b += a.world.translation - R_b @ bTa.translation
+            for a, (_, _, p_ba) in anchored:
+                p_b += a.p_world - R_b @ p_ba
             p_b /= len(anchored)
         else:
-            heights = [float(R_b[2] @ bTa.translation) for bTa in base_anchor]
+            heights = [float(R_b[2] @ p_ba) for _, _, p_ba in base_anchor]
             p_b = np.array([*self.initial_base_xy, self.ground_height - min(heights)])
-        world_base = pin.SE3(R_b, p_b)
-        for a, bTa in zip(active, base_anchor, strict=True):
-            if a.world is None:
-                a.place(world_base * bTa)
-        v_base = self._base_velocity(active, base_anchor, gyro, world_base, t)
-        self._previous = (t, world_base)
+        new = [a for a in active if a.world is None]
+        if new:
+            world_base = pin.SE3(R_b, p_b)
+            for a, (_, R_ba, p_ba) in zip(active, base_anchor, strict=True):
+                if a.world is None:
+                    a.place(world_base * pin.SE3(R_ba, p_ba))
+        v_base = self._base_velocity(active, base_anchor, gyro, R_b, p_b, t)
+        self._previous = (t, R_b, p_b)
         q_full = np.empty(robot.nq)
         q_full[:3] = p_b
-        q_full[3:7] = pin.Quaternion(R_b).coeffs()
+        q_full[3:7] = (x, y, z, w) if w >= 0.0 else (-x, -y, -z, -w)
         q_full[7:] = qj
         v_full = np.empty(robot.nv)
         v_full[:6] = v_base
         v_full[6:] = qd
         return EstimatedState(float(t), q_full, v_full)
 
-    def _base_velocity(self, active, base_anchor, gyro, world_base, t) -> np.ndarray:
+    def _base_velocity(self, active, base_anchor, gyro, R_b, p_b, t) -> np.ndarray:
         if self.base_velocity_source == "finite_difference":
             if self._previous is None or not t > self._previous[0]:
                 return np.zeros(6)
-            t0, prev = self._previous
-            return pin.log6(prev.actInv(world_base)).vector / (t - t0)
+            t0, R0, p0 = self._previous
+            return pin.log6(pin.SE3(R0, p0).actInv(pin.SE3(R_b, p_b))).vector / (t - t0)
         # anchor a at rest in the world: Ad(aTb) nu + V_a(qd) = 0, V_a the anchor twist that the
         # joints alone give (local frame), so nu = -Ad(bTa) V_a; averaged over the anchors
         data = self._data
         nu = np.zeros(6)
-        omega = self._base_imu.rotation @ gyro
-        for a, bTa in zip(active, base_anchor, strict=True):
-            Va = a.joint_to_anchor.actInv(data.v[a.joint_id])
-            if self.base_velocity_source == "gyro":
-                # base-frame velocity of the anchor point: lin + omega x p + R Va.linear = 0
-                lin = -_cross(omega, bTa.translation) - bTa.rotation @ Va.linear
-                nu[:3] += lin
-                nu[3:] += omega
-            else:
-                nu -= bTa.act(Va).vector
+        if self.base_velocity_source == "gyro":
+            omega = self._R_bi @ gyro
+            for a, (R_bj, _, p_ba) in zip(active, base_anchor, strict=True):
+                # base-frame velocity of the anchor point: lin + omega x p + R_bj v_j(p_ja) = 0
+                vj = data.v[a.joint_id].vector
+                v_point = vj[:3] + _cross(vj[3:], a.p_ja)
+                nu[:3] -= _cross(omega, p_ba) + R_bj @ v_point
+            nu[3:] = omega * len(active)
+        else:
+            for a, (R_bj, _, p_ba) in zip(active, base_anchor, strict=True):
+                Va = a.joint_to_anchor.actInv(data.v[a.joint_id])
+                nu -= pin.SE3(R_bj @ a.R_ja, p_ba).act(Va).vector
         return nu / len(active)

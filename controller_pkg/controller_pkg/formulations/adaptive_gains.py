@@ -7,7 +7,12 @@ import numpy as np
 from controller_pkg.constraints.constraint import ConstraintKind, ConstraintRows
 from controller_pkg.constraints.validation import check_keys, get_float
 from controller_pkg.errors import ConstraintDefinitionError
-from controller_pkg.formulations.formulation import Formulation, FormulationRows, velocity_rows
+from controller_pkg.formulations.formulation import (
+    Formulation,
+    FormulationRows,
+    idle_rows,
+    velocity_rows,
+)
 
 
 def activation_gains(
@@ -142,6 +147,11 @@ class AdaptiveGains(Formulation):
             self._kp0, self._kv0 = np.zeros(m), np.zeros(m)
         h, hd = c.h, c.hd
         inside = h <= self.h_d
+        if not inside.any():  # the usual case far from the bounds: nothing to compute
+            if self._active.any():
+                self._kp0[:], self._kv0[:] = 0.0, 0.0
+            self._active = inside
+            return idle_rows(m)
         new = inside & ~self._active
         if new.any():
             self._kp0[new], self._kv0[new] = activation_gains(

@@ -67,3 +67,17 @@ def velocity_rows(c: ConstraintRows, gamma: float) -> FormulationRows:
         active=np.ones(m, dtype=bool), lower=-gamma * c.h - c.drift, kp=np.zeros(m),
         kv=np.full(m, gamma),
     )
+
+
+_IDLE: dict[int, FormulationRows] = {}
+
+
+def idle_rows(m: int) -> FormulationRows:
+    """Rows of a constraint with none of its m rows active (lower = -inf), shared read-only."""
+    rows = _IDLE.get(m)
+    if rows is None:
+        arrays = np.zeros(m, dtype=bool), np.full(m, -np.inf), np.zeros(m), np.zeros(m)
+        for a in arrays:
+            a.flags.writeable = False
+        rows = _IDLE[m] = FormulationRows(*arrays)
+    return rows

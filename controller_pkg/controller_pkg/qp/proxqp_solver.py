@@ -17,6 +17,12 @@ class ProxQpSolver(QpSolver):
     shapes (n, n_eq, n_in) change and after a failure; otherwise ``update`` + ``solve`` starts
     from the previous primal-dual solution (a couple of iterations).
 
+    The dense backend is fixed to PrimalDualLDLT. ProxSuite's ``Automatic`` choice switches to
+    PrimalLDLT once there are many inequality rows for the size of x (e.g. joint position and
+    velocity bounds of every joint: 200 rows for 62 unknowns), and PrimalLDLT warm-started
+    from the previous result took about 3000 iterations (60 ms) a cycle on JVRC-1 where
+    PrimalDualLDLT takes 1 to 9, with the same solution.
+
     Args:
         eps_abs: absolute tolerance on primal and dual residuals, > 0.
         max_iter: iteration limit, >= 1.
@@ -41,7 +47,8 @@ class ProxQpSolver(QpSolver):
 
     def _init(self, p: QpProblem) -> None:
         n, n_eq, n_in = p.shape
-        qp = proxsuite.proxqp.dense.QP(n, n_eq, n_in)
+        qp = proxsuite.proxqp.dense.QP(n, n_eq, n_in,
+                                       dense_backend=proxsuite.proxqp.dense.DenseBackend.PrimalDualLDLT)
         qp.settings.eps_abs = self.eps_abs
         qp.settings.eps_rel = 0.0
         qp.settings.max_iter = self.max_iter

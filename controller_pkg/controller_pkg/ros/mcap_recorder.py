@@ -5,15 +5,18 @@ or ``--params-file recorder.yaml``. SIGINT/SIGTERM finish the file and write met
 
 Topics are discovered every ``discovery_period`` [s] (publishers that appear later are picked up),
 subscribed raw (the serialized bytes are written as received, never re-encoded) with a QoS
-adapted to the publishers' offers, as rosbag2 does.
+adapted to the publishers' offers, as rosbag2 does. ``expected_topics`` (``"/name:pkg/msg/Type"``)
+are subscribed at start-up, before any publisher exists, so that their first message is kept;
+a caller waits for :func:`recorder_subscribed` before it starts their publishers.
 """
 
-import functools
+import json
 import re
 import signal
 import sys
 import time
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
@@ -26,7 +29,6 @@ from rclpy.exceptions import (
     ParameterException,
     ParameterUninitializedException,
 )
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
@@ -42,14 +44,21 @@ from controller_pkg.errors import ConfigurationError
 from controller_pkg.recording import (
     INFINITE_NS,
     BagWriter,
+    DefinitionNotFound,
+    ExpectedTopic,
     MessageDefinitionSource,
     QosProfile,
     RecordingError,
+    TopicRecorder,
     adapt_request_to_offers,
-    header_stamp_ns,
     message_class,
+    parse_expected_topics,
 )
 from controller_pkg.recording.bag_writer import COMPRESSIONS
+from controller_pkg.ros.executors import make_executor
+
+NODE_NAME = "mcap_recorder"
+EXECUTORS = ("events", "single_threaded")
 
 _HISTORY = {"keep_last": HistoryPolicy.KEEP_LAST, "keep_all": HistoryPolicy.KEEP_ALL,
             "system_default": HistoryPolicy.SYSTEM_DEFAULT}
@@ -131,6 +140,8 @@ class RecorderStats:
         lost: messages the middleware reported lost (message-lost events).
         write_errors: messages that could not be written (I/O error).
         bytes_written: payload bytes written [bytes].
+        received_by_topic: ``received`` per topic.
+        written_by_topic: ``written`` per topic.
     """
 
     topics: int
@@ -139,6 +150,8 @@ class RecorderStats:
     lost: int
     write_errors: int
     bytes_written: int
+    received_by_topic: Mapping[str, int] = field(default_factory=dict)
+    written_by_topic: Mapping[str, int] = field(default_factory=dict)
 
     @property
     def dropped(self) -> int:
@@ -150,7 +163,7 @@ class McapRecorder(Node):
     """Subscribes (raw) to the selected topics and writes them to a bag folder."""
 
     def __init__(self, **kwargs):
-        super().__init__("mcap_recorder", **kwargs)
+        super().__init__(NODE_NAME, **kwargs)
         self._declare_parameters()
         p = self._read_parameters()
         self.use_header_stamp = p["use_header_stamp"]
@@ -162,17 +175,17 @@ class McapRecorder(Node):
         self.exclude_regex = compile_regex("exclude_regex", p["exclude_regex"])
         self.include_hidden = p["include_hidden"]
         self.max_duration = p["max_duration"]
+        self.executor_kind = p["executor"]
         self.definitions = MessageDefinitionSource()
+        self.expected = self._check_expected(p["expected_topics"])
         self.writer = BagWriter(Path(p["output"]), chunk_size=p["chunk_size"],
                                 compression=p["compression"])
         self.folder = self.writer.folder
         self._recorded: dict[str, object] = {}
+        self._recorders: dict[str, TopicRecorder] = {}
         self._skipped: set[str] = set()
         self._offers: dict[str, list[QosProfile]] = {}
-        self.received = 0
-        self.written = 0
         self.lost = 0
-        self.write_errors = 0
         self.closed = False
         self.started = time.monotonic()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -184,6 +197,12 @@ class McapRecorder(Node):
         self._stats_timer = (self.create_timer(p["stats_period"], self.log_stats, clock=steady)
                              if p["stats_period"] > 0 else None)
         self.get_logger().info(f"recording to {self.writer.path}")
+        for topic in self.expected.values():
+            self._subscribe_expected(topic)
+        if self.expected:
+            self.get_logger().info(
+                f"subscribed up front to {len(self.expected)} expected topics: "
+                f"{', '.join(self.expected)}")
         self.discover()
 
     def _declare_parameters(self):
@@ -199,6 +218,11 @@ class McapRecorder(Node):
                         "rosbag2_YYYY_MM_DD-HH_MM_SS in the working directory", **ro))
         self.declare_parameter("topics", Parameter.Type.STRING_ARRAY, ParameterDescriptor(
             description="topics to record; unset = all (see topic_regex, exclude_regex)", **ro))
+        self.declare_parameter("expected_topics", Parameter.Type.STRING_ARRAY,
+                               ParameterDescriptor(
+            description="'/topic:pkg/msg/Type' entries subscribed at start-up, before any "
+                        "publisher exists (reliable, volatile, depth qos_depth); recorded in "
+                        "addition to the other selection", **ro))
         self.declare_parameter("topic_regex", "", ParameterDescriptor(
             description="also record topics matching this regex (re.search); '' = none", **ro))
         self.declare_parameter("exclude_regex", "", ParameterDescriptor(
@@ -229,22 +253,51 @@ class McapRecorder(Node):
         self.declare_parameter("stats_period", 10.0, ParameterDescriptor(
             description="log the counters this often [s]; 0 = only at the end",
             floating_point_range=fp(0.0, 3600.0), **ro))
+        self.declare_parameter("executor", "events", ParameterDescriptor(
+            description=f"executor of the console script, one of {list(EXECUTORS)} (events: "
+                        "rclpy's EventsExecutor, about 10x less overhead per message)", **ro))
 
     def _read_parameters(self) -> dict:
         names = ["output", "topic_regex", "exclude_regex", "include_hidden", "discovery_period",
                  "qos_depth", "chunk_size", "flush_period", "compression", "use_header_stamp",
-                 "max_duration", "stats_period"]
+                 "max_duration", "stats_period", "executor"]
         p = {name: self.get_parameter(name).value for name in names}
         p["topics"] = string_array_parameter(self, "topics")
+        p["expected_topics"] = parse_expected_topics(
+            string_array_parameter(self, "expected_topics"))
         if p["compression"] not in COMPRESSIONS:
             raise ConfigurationError(
                 "compression", f"'{p['compression']}' not one of {sorted(COMPRESSIONS)}")
+        if p["executor"] not in EXECUTORS:
+            raise ConfigurationError(
+                "executor", f"'{p['executor']}' not one of {list(EXECUTORS)}")
         if not p["output"]:
             p["output"] = datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
         bad = [t for t in p["topics"] if not t.startswith("/")]
         if bad:
             raise ConfigurationError("topics", f"names must be absolute (start with '/'): {bad}")
         return p
+
+    def _check_expected(self, topics: Iterable[ExpectedTopic]) -> dict[str, ExpectedTopic]:
+        """The expected topics by name, each type checked (importable, definition found).
+
+        Raises:
+            ConfigurationError: an unknown type, or a topic that exclude_regex excludes.
+        """
+        expected = {}
+        for topic in topics:
+            if self.exclude_regex is not None and self.exclude_regex.search(topic.name):
+                raise ConfigurationError("expected_topics", f"'{topic.name}' is excluded by "
+                                         f"exclude_regex '{self.exclude_regex.pattern}'")
+            try:
+                message_class(topic.type_name)
+                self.definitions.get(topic.type_name)
+            except DefinitionNotFound as exc:
+                raise ConfigurationError(
+                    "expected_topics", f"'{topic.name}:{topic.type_name}': unknown message "
+                    f"type ({exc})") from exc
+            expected[topic.name] = topic
+        return expected
 
     # Topic selection and discovery.
 
@@ -273,6 +326,11 @@ class McapRecorder(Node):
             self.get_logger().warning(f"topic discovery failed: {exc}")
             return
         for topic, types in names_and_types:
+            if topic in self.expected:
+                if self.expected[topic].type_name not in types:
+                    self._skip(topic, f"expected as {self.expected[topic].type_name} but the "
+                               f"graph has {types} (publishers of another type do not match)")
+                continue
             if topic in self._recorded or not self.wanted(topic):
                 continue
             if len(types) != 1:
@@ -285,57 +343,83 @@ class McapRecorder(Node):
             except Exception as exc:
                 self._skip(topic, f"{type(exc).__name__}: {exc}")
 
+    def _open_channel(self, topic: str, type_name: str) -> int:
+        """Register the topic's channel, with the QoS offers of its publishers known now."""
+        definition = self.definitions.get(type_name)
+        infos = self.get_publishers_info_by_topic(topic)
+        offers = [profile_from_qos(i.qos_profile) for i in infos]
+        type_hash = str(infos[0].topic_type_hash) if infos else ""
+        if not type_hash.startswith("RIHS01_") or set(type_hash[7:]) <= {"0"}:
+            type_hash = definition.type_hash
+        self._offers[topic] = offers
+        return self.writer.add_topic(topic, definition, tuple(offers), type_hash)
+
+    def _on_write_error(self, exc: Exception, count: int):
+        if count % 100 == 1:  # log once per 100
+            self.get_logger().error(f"write failed ({count} so far on this topic): {exc}")
+
+    def _topic_recorder(self, topic: str, type_name: str, channel: int | None) -> TopicRecorder:
+        definition = self.definitions.get(type_name)
+        # rclpy's rcl clock handle: Clock.now() builds a Time object (about 3 us a call).
+        clock = self.get_clock().handle if self.use_sim_time else None
+        return TopicRecorder(
+            self.writer, channel=channel,
+            open_channel=lambda: self._open_channel(topic, type_name),
+            now_ns=(lambda: clock.get_now().nanoseconds) if clock is not None else None,
+            use_header_stamp=definition.has_header and self.use_header_stamp,
+            on_write_error=self._on_write_error)
+
+    def _create_subscription(self, topic: str, type_name: str, qos: QoSProfile,
+                             recorder: TopicRecorder):
+        cls = message_class(type_name)
+        try:
+            sub = self.create_subscription(
+                cls, topic, recorder, qos, raw=True,
+                event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_lost))
+        except Exception:  # the rmw may not support message-lost events
+            sub = self.create_subscription(cls, topic, recorder, qos, raw=True)
+        self._recorded[topic] = sub
+        self._recorders[topic] = recorder
+
     def _subscribe(self, topic: str, type_name: str):
         infos = self.get_publishers_info_by_topic(topic)
         if not infos:
             return  # only subscribers so far; the offered QoS is unknown until a publisher
-        definition = self.definitions.get(type_name)
-        cls = message_class(type_name)
-        offers = [profile_from_qos(i.qos_profile) for i in infos]
-        type_hash = str(infos[0].topic_type_hash)
-        if not type_hash.startswith("RIHS01_") or set(type_hash[7:]) <= {"0"}:
-            type_hash = definition.type_hash
-        request = adapt_request_to_offers(offers, self.qos_depth)
-        channel = self.writer.add_topic(topic, definition, tuple(offers), type_hash)
-        callback = functools.partial(self._on_message, channel,
-                                     definition.has_header and self.use_header_stamp)
-        qos = qos_from_profile(request)
-        try:
-            sub = self.create_subscription(
-                cls, topic, callback, qos, raw=True,
-                event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_lost))
-        except Exception:  # the rmw may not support message-lost events
-            sub = self.create_subscription(cls, topic, callback, qos, raw=True)
-        self._recorded[topic] = sub
-        self._offers[topic] = offers
+        message_class(type_name)  # fails before a channel is registered
+        request = adapt_request_to_offers(
+            [profile_from_qos(i.qos_profile) for i in infos], self.qos_depth)
+        channel = self._open_channel(topic, type_name)
+        self._create_subscription(topic, type_name, qos_from_profile(request),
+                                  self._topic_recorder(topic, type_name, channel))
         self.get_logger().info(
             f"recording {topic} [{type_name}] ({request.reliability}, "
             f"{request.durability}, depth {request.depth})")
 
-    # The write path: a few microseconds per message.
+    def _subscribe_expected(self, topic: ExpectedTopic):
+        """Subscribe before any publisher: reliable, volatile; the channel opens at message 1."""
+        request = QosProfile(history="keep_last", depth=self.qos_depth,
+                             reliability="reliable", durability="volatile")
+        self._create_subscription(topic.name, topic.type_name, qos_from_profile(request),
+                                  self._topic_recorder(topic.name, topic.type_name, None))
 
-    def _on_message(self, channel: int, header_stamp: bool, data: bytes, info: dict):
-        self.received += 1
-        if self.closed:
-            return
-        if self.use_sim_time:
-            log_time = self.get_clock().now().nanoseconds
-        else:
-            log_time = info.get("received_timestamp") or time.time_ns()
-        if header_stamp:
-            log_time = header_stamp_ns(data) or log_time
-        try:
-            self.writer.write(channel, log_time, data, info.get("source_timestamp") or log_time)
-            self.written += 1
-        except Exception as exc:  # disk full, ...: count, log once per 100, keep running
-            self.write_errors += 1
-            if self.write_errors % 100 == 1:
-                self.get_logger().error(f"write failed ({self.write_errors} so far): {exc}")
+    def subscribed_topics(self) -> list[str]:
+        """The topics subscribed so far (expected ones from the start)."""
+        return list(self._recorded)
 
     def _on_lost(self, event):
         self.lost += int(getattr(event, "total_count_change", 0))
 
     # Housekeeping.
+
+    @property
+    def received(self) -> int:
+        """Messages taken from the subscriptions so far."""
+        return sum(r.received for r in self._recorders.values())
+
+    @property
+    def written(self) -> int:
+        """Messages written so far."""
+        return sum(r.written for r in self._recorders.values())
 
     def flush(self):
         """Close the chunk in progress so that a crash cannot lose it."""
@@ -352,10 +436,13 @@ class McapRecorder(Node):
 
     def stats(self) -> RecorderStats:
         """The counters so far."""
-        return RecorderStats(topics=len(self._recorded), received=self.received,
-                             written=self.written, lost=self.lost,
-                             write_errors=self.write_errors,
-                             bytes_written=self.writer.bytes_written)
+        recorders = self._recorders
+        return RecorderStats(
+            topics=len(self._recorded), received=self.received, written=self.written,
+            lost=self.lost, write_errors=sum(r.write_errors for r in recorders.values()),
+            bytes_written=self.writer.bytes_written,
+            received_by_topic={t: r.received for t, r in recorders.items()},
+            written_by_topic={t: r.written for t, r in recorders.items()})
 
     def log_stats(self):
         """Log the counters."""
@@ -369,13 +456,22 @@ class McapRecorder(Node):
         if self.closed:
             return
         self.closed = True
+        for recorder in self._recorders.values():
+            recorder.closed = True
         for sub in self._recorded.values():
             self.destroy_subscription(sub)
+        for topic in self.expected.values():
+            if self._recorders[topic.name].channel is None:  # never published: count 0
+                try:
+                    self._open_channel(topic.name, topic.type_name)
+                except Exception as exc:
+                    self.get_logger().warning(f"cannot list {topic.name} in the bag: {exc}")
         s = self.stats()
         try:
             path = self.writer.close(custom_data={
                 "recorder_received": str(s.received), "recorder_written": str(s.written),
                 "recorder_lost": str(s.lost), "recorder_write_errors": str(s.write_errors),
+                "recorder_received_by_topic": json.dumps(dict(s.received_by_topic)),
             })
             self.get_logger().info(f"bag finished: {path.parent} ({s.written} messages)")
         except RecordingError as exc:
@@ -386,6 +482,22 @@ class McapRecorder(Node):
         """Finish the bag, then destroy the node."""
         self.close()
         return super().destroy_node()
+
+
+def recorder_subscribed(node: Node, topics: Iterable[str],
+                        recorder_name: str = NODE_NAME) -> bool:
+    """True when the graph ``node`` sees shows a subscription of the recorder on every topic.
+
+    A caller (e.g. a scenario runner) waits for this before it creates the publishers of
+    ``expected_topics``: from then on their first message reaches the bag.
+
+    Args:
+        node: any node of the caller (its view of the graph is used).
+        topics: absolute topic names.
+        recorder_name: the recorder's node name.
+    """
+    return all(any(i.node_name == recorder_name for i in node.get_subscriptions_info_by_topic(t))
+               for t in topics)
 
 
 def drain(executor, node: McapRecorder, timeout: float = 1.0, idle_spins: int = 3):
@@ -414,12 +526,14 @@ def main(args=None):
     try:
         node = McapRecorder()
     except (ConfigurationError, RecordingError, ParameterException) as exc:
-        rclpy.logging.get_logger("mcap_recorder").error(f"bad configuration: {exc}")
+        rclpy.logging.get_logger(NODE_NAME).error(f"bad configuration: {exc}")
         rclpy.try_shutdown()
         return 2
-    executor = SingleThreadedExecutor()
+    executor = make_executor(node.executor_kind, node.context)
     executor.add_node(node)
     try:
+        # spin_once in a loop: EventsExecutor.spin() of rclpy 7.1 stalls after a few events;
+        # a signal is seen within one timeout.
         while not stop and not node.done and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
         if rclpy.ok():
