@@ -55,27 +55,6 @@ def imu_reading(msg: Imu) -> tuple[np.ndarray, np.ndarray]:
     return quat / norm, gyro
 
 
-def joint_command(stamp, command) -> JointState:
-    """The /joint_commands message of a controller command (q*, qd*, tau)."""
-    msg = JointState()
-    msg.header.stamp = stamp
-    msg.name = list(command.names)
-    msg.position = command.q.tolist()
-    msg.velocity = command.qd.tolist()
-    msg.effort = command.tau.tolist()
-    return msg
-
-
-def hold_command(stamp, names, q) -> JointState:
-    """A command that holds ``q`` (zero velocity): the safe output before any valid command."""
-    msg = JointState()
-    msg.header.stamp = stamp
-    msg.name = list(names)
-    msg.position = [float(x) for x in q]
-    msg.velocity = [0.0] * len(q)
-    return msg
-
-
 def _f(x) -> float:
     x = float(x)
     return x if math.isfinite(x) else float("nan")

@@ -1,10 +1,15 @@
 """Node ``qp_controller``: the closed-loop QP controller over DDS, thin over the library.
 
-Each /joint_states message runs one control cycle: estimate (with the latest /imu), build and
-solve the QP, publish /joint_commands stamped with the state's stamp (so a lockstep simulator
-matches it), /controller/constraints, /controller/status and /controller/estimated_base.
+Each /joint_states message runs one control cycle: estimate (with the first /imu sample not
+older than the state, so that a lockstep run is reproducible), build and solve the QP, publish
+/joint_commands stamped with the state's stamp (so a lockstep simulator matches it),
+/controller/constraints, /controller/status and /controller/estimated_base.
 A failed cycle (bad sensor data, QP failure) holds the last valid command, is counted and
 reported, and the next cycle tries again.
+
+Targets and bound commands stamped ahead of the last state are applied by the first cycle
+whose state is stamped at or after them (:mod:`controller_pkg.schedule`); stamp 0 (or a past
+stamp) applies at the next cycle.
 
 Run: ``qp_controller --ros-args --params-file controller_pkg/config/qp_controller.yaml``
 """
@@ -32,7 +37,9 @@ from controller_pkg.errors import ControllerError
 from controller_pkg.robot_model import JVRC1_FINGER_JOINTS, RobotModel
 from controller_pkg.ros import conversions as conv
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
+from controller_pkg.ros.joint_state_serializer import JointStateSerializer
 from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
+from controller_pkg.schedule import EventSchedule
 
 #: Controller configuration used when the params file has no ``tasks``: stand and hold both
 #: hands where they are (their targets come by topic).
@@ -43,7 +50,7 @@ DEFAULT_TASKS = {
 }
 
 #: Node options that may change at run time.
-RUNTIME_OPTIONS = ("targets.max_distance", "publish_constraints", "log_throttle")
+RUNTIME_OPTIONS = ("targets.max_distance", "publish_constraints", "log_throttle", "sync_imu")
 
 #: Task gains that may change at run time (``-p`` / parameter services); others are read-only.
 RUNTIME_TASK_FIELDS = ("kp", "kd", "weight")
@@ -66,7 +73,12 @@ class QpControllerNode(Node):
         self.dt = self.controller.dt
 
         self.imu = None
+        self.imu_stamp = None  # (sec, nanosec) of self.imu
+        self.pending = None  # a joint state waiting for its IMU sample
+        self.imu_stale = 0  # cycles run with an IMU sample older than their state
+        self.schedule = EventSchedule()
         self.t = 0.0
+        self.t_ns = 0
         self.cycles = 0
         self.qp_failures = 0
         self.missed_deadlines = 0
@@ -77,6 +89,8 @@ class QpControllerNode(Node):
         self.last_answer = None
 
         self.pub_cmd = self.create_publisher(JointState, "/joint_commands", 10)
+        self._command_bytes = JointStateSerializer(robot.joint_names)
+        self._hold_bytes = JointStateSerializer(robot.joint_names, ("position", "velocity"))
         self.pub_constraints = self.create_publisher(
             ConstraintStateArray, "/controller/constraints", 10)
         self.pub_status = self.create_publisher(ControllerStatus, "/controller/status", 10)
@@ -84,7 +98,8 @@ class QpControllerNode(Node):
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(JointState, "/joint_states", self.on_joint_states, reliable)
         self.create_subscription(Imu, "/imu", self.on_imu, reliable)
-        self.create_subscription(BoundCommand, "/controller/bounds", self.on_bound, 10)
+        # deep queues: a timeline may send many stamped commands at once
+        self.create_subscription(BoundCommand, "/controller/bounds", self.on_bound, 100)
         for name, task in self.tasks.items():
             self._subscribe_target(name, task)
         self.add_on_set_parameters_callback(self.on_set_parameters)
@@ -113,6 +128,10 @@ class QpControllerNode(Node):
             read_only=False))
         self.declare_parameter("publish_constraints", True, desc(
             "publish /controller/constraints every cycle", read_only=False))
+        self.declare_parameter("sync_imu", True, desc(
+            "run each cycle with the first IMU sample not older than its joint state (a "
+            "reproducible lockstep run); false: with the latest sample (an IMU slower than the "
+            "joint states)", read_only=False))
         self.declare_parameter("log_throttle", 1.0, desc(
             "minimum time between two identical warnings [s]", 0.0, 60.0, read_only=False))
         # Read once here and kept current by on_set_parameters: not looked up every cycle.
@@ -156,7 +175,7 @@ class QpControllerNode(Node):
                 ok = isinstance(p.value, float) and rng.from_value <= p.value <= rng.to_value
                 reason = "" if ok else (f"{p.name}={p.value!r} out of range "
                                         f"[{rng.from_value}, {rng.to_value}]")
-            elif p.name == "publish_constraints":
+            elif p.name in ("publish_constraints", "sync_imu"):
                 reason = "" if isinstance(p.value, bool) else f"{p.name} must be a bool"
             elif p.name.split(".")[0] in CONFIG_PREFIXES or p.name.startswith("robot."):
                 reason = f"{p.name} is read-only at run time; restart the node to change it"
@@ -193,24 +212,30 @@ class QpControllerNode(Node):
             text, throttle_duration_sec=self.options["log_throttle"])
 
     def on_imu(self, msg: Imu):
-        """Keep the latest IMU reading (checked)."""
+        """Keep the latest IMU reading (checked); run the cycle that waited for it."""
         try:
             self.imu = conv.imu_reading(msg)
         except conv.MessageError as exc:
             self._warn(f"imu rejected: {exc}")
+            return
+        self.imu_stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        pending = self.pending
+        if pending is not None and self.imu_stamp >= _key(pending):
+            self.pending = None
+            self._cycle(pending)
 
     def _subscribe_target(self, name: str, task):
         topic = f"/controller/targets/{name}"
         kind = task.task_name
         if kind in ("frame_position", "com"):
             self.create_subscription(PointStamped, topic,
-                                     lambda m, t=task: self.on_point_target(t, m), 10)
+                                     lambda m, t=task: self.on_point_target(t, m), 100)
         elif kind == "frame_orientation":
             self.create_subscription(PoseStamped, topic,
-                                     lambda m, t=task: self.on_orientation_target(t, m), 10)
+                                     lambda m, t=task: self.on_orientation_target(t, m), 100)
         elif kind == "posture":
             self.create_subscription(JointState, topic,
-                                     lambda m, t=task: self.on_posture_target(t, m), 10)
+                                     lambda m, t=task: self.on_posture_target(t, m), 100)
 
     def _check_frame(self, task, frame_id: str) -> bool:
         if frame_id not in ("", "world"):
@@ -234,7 +259,8 @@ class QpControllerNode(Node):
             self._warn(f"target for '{task.name}' rejected: point {p.round(3).tolist()} is "
                        f"{dist:.2f} m from the base, beyond targets.max_distance {reach} m")
             return
-        self._apply_target(task, p)
+        self._schedule(msg.header.stamp, f"target for '{task.name}'",
+                       lambda _t: self._apply_target(task, p))
 
     def on_orientation_target(self, task, msg: PoseStamped):
         """A new orientation set-point (the pose's orientation) for a frame-orientation task."""
@@ -245,7 +271,8 @@ class QpControllerNode(Node):
         if not np.all(np.isfinite(quat)) or abs(np.linalg.norm(quat) - 1.0) > 1e-3:
             self._warn(f"target for '{task.name}' rejected: orientation is not a unit quaternion")
             return
-        self._apply_target(task, quat)
+        self._schedule(msg.header.stamp, f"target for '{task.name}'",
+                       lambda _t: self._apply_target(task, quat))
 
     def on_posture_target(self, task, msg: JointState):
         """New joint targets by name for the posture task (joints not named keep theirs)."""
@@ -255,7 +282,16 @@ class QpControllerNode(Node):
             self._warn(f"posture target rejected: unknown joints {unknown[:5]} or "
                        f"{len(msg.position)} positions for {len(msg.name)} names")
             return
-        self._apply_target(task, target)
+        self._schedule(msg.header.stamp, f"target for '{task.name}'",
+                       lambda _t: self._apply_target(task, target))
+
+    def _schedule(self, stamp, what: str, apply):
+        """Apply at the first cycle stamped at or after ``stamp`` (0: the next cycle)."""
+        try:
+            self.schedule.push(stamp.sec * 1_000_000_000 + stamp.nanosec, self.t_ns, what,
+                               apply)
+        except ValueError as exc:
+            self._warn(f"{what} rejected: {exc}")
 
     def _apply_target(self, task, target):
         try:
@@ -272,20 +308,23 @@ class QpControllerNode(Node):
             self._warn(f"bound command rejected: unknown constraint '{msg.constraint_name}'; "
                        f"constraints: {', '.join(self.constraints) or 'none'}")
             return
+        self._schedule(msg.header.stamp, f"bound command for '{msg.constraint_name}'",
+                       lambda t: self._apply_bound(pair, msg, t))
+
+    def _apply_bound(self, pair, msg: BoundCommand, t: float):
         try:
-            pair.geometry.bound.set(msg.bound, msg.rate, self.t, msg.row)
+            pair.geometry.bound.set(msg.bound, msg.rate, t, msg.row)
         except ControllerError as exc:
             self._warn(f"bound command rejected: {exc}")
             return
         self.get_logger().info(
-            f"bound of '{msg.constraint_name}' row {msg.row} -> {msg.bound} (rate {msg.rate})")
+            f"bound of '{msg.constraint_name}' row {msg.row} -> {msg.bound} (rate {msg.rate}) "
+            f"at t = {t:.3f} s")
 
     # -------------------------------------------------------------------------- control cycle
     def on_joint_states(self, msg: JointState):
-        """One control cycle, answering this state (same stamp)."""
-        t_start = time.perf_counter()
-        stamp = msg.header.stamp
-        key = (stamp.sec, stamp.nanosec)
+        """Answer this state (same stamp): now, or once the IMU sample of its time arrives."""
+        key = _key(msg)
         if key == self.last_stamp:
             # The same state again (a lockstep sim re-publishes until answered): same answer.
             if self.last_answer is not None:
@@ -294,6 +333,23 @@ class QpControllerNode(Node):
         if self.last_stamp is not None and key < self.last_stamp:
             self._warn(f"joint_states rejected: stamp {key} older than the last {self.last_stamp}")
             return
+        if self.pending is not None:
+            # a newer state came before the IMU sample of the pending one: run that one now
+            pending, self.pending = self.pending, None
+            self.imu_stale += 1
+            self._cycle(pending)
+        if self.options["sync_imu"] and self.imu_stamp is not None and self.imu_stamp < key:
+            self.pending = msg
+            return
+        self._cycle(msg)
+
+    def _cycle(self, msg: JointState):
+        """One control cycle, answering this state (same stamp)."""
+        t_start = time.perf_counter()
+        stamp = msg.header.stamp
+        key = (stamp.sec, stamp.nanosec)
+        if key == self.last_stamp:
+            return  # answered already (the IMU sample came after the next state)
         self.last_stamp = key
         try:
             q_meas = self.joint_order.positions(msg)
@@ -301,9 +357,12 @@ class QpControllerNode(Node):
             self._warn(f"joint_states rejected: {exc}")
             self._publish_hold(stamp, "bad joint_states")
             return
+        self.t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         self.t = stamp.sec + 1e-9 * stamp.nanosec
         self.last_q_measured = q_meas
         self.cycles += 1
+        for t_due, _what, apply in self.schedule.due(self.t_ns):
+            apply(t_due)
         if self.imu is None:
             self._publish_hold(stamp, "waiting for /imu")
             return
@@ -315,7 +374,8 @@ class QpControllerNode(Node):
             self._warn(f"control cycle {self.cycles} failed, holding the last command: {exc}")
             self._publish_hold(stamp, str(exc))
             return
-        self._answer(conv.joint_command(stamp, result.command))
+        c = result.command
+        self._answer(self._command_bytes.serialize(stamp.sec, stamp.nanosec, c.q, c.qd, c.tau))
         if self.options["publish_constraints"]:
             self.pub_constraints.publish(conv.constraint_states(stamp, result.constraints))
         self.pub_base.publish(conv.estimated_base(stamp, result.state.q, result.state.v))
@@ -325,7 +385,7 @@ class QpControllerNode(Node):
         self._publish_status(stamp, conv.status_code(result.qp_status), result.qp_status,
                              result.qp_iterations, result.times, total)
 
-    def _answer(self, msg: JointState):
+    def _answer(self, msg: bytes):
         self.last_answer = msg
         self.pub_cmd.publish(msg)
 
@@ -333,9 +393,11 @@ class QpControllerNode(Node):
         """Answer the state with the last valid command (or the measured posture)."""
         last = self.controller.last_command
         if last is not None:
-            self._answer(conv.joint_command(stamp, last))
+            self._answer(self._command_bytes.serialize(stamp.sec, stamp.nanosec, last.q, last.qd,
+                                                       last.tau))
         elif self.last_q_measured is not None:
-            self._answer(conv.hold_command(stamp, self.robot.joint_names, self.last_q_measured))
+            q = self.last_q_measured
+            self._answer(self._hold_bytes.serialize(stamp.sec, stamp.nanosec, q, 0.0 * q))
         code = ControllerStatus.QP_NOT_RUN if "waiting" in reason else ControllerStatus.QP_ERROR
         self._publish_status(stamp, code, reason, 0, None, 0.0)
 
@@ -351,6 +413,10 @@ class QpControllerNode(Node):
             msg.solve_time_us = times.solve * 1e6
         msg.header.stamp = stamp
         self.pub_status.publish(msg)
+
+
+def _key(msg) -> tuple[int, int]:
+    return (msg.header.stamp.sec, msg.header.stamp.nanosec)
 
 
 def main(args=None):

@@ -20,15 +20,17 @@ from pathlib import Path
 
 import rclpy
 import yaml
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
 from constraint_msgs.msg import BoundCommand, ControllerStatus
 from controller_pkg.errors import ConfigurationError
+from controller_pkg.ros.executors import make_executor
 from controller_pkg.scenario import Scenario, load_scenario, node_parameters
 
 #: Sim time of control state 0: the simulator settles this long first (its settle_time).
@@ -38,7 +40,13 @@ SIM_TOPICS = ("/joint_states", "/imu", "/sim/ground_truth/base", "/sim/ground_tr
 
 
 class TimelinePlayer(Node):
-    """Publishes the scenario's events at their sim times (from /clock) and tracks progress."""
+    """Publishes the scenario's events stamped with their sim times, and tracks progress.
+
+    Every event is sent once the controller is subscribed (:attr:`armed`), ahead of its time
+    and stamped with it: the controller applies it at the control cycle of that stamp
+    (:mod:`controller_pkg.schedule`), so a lockstep run is the same however late messages
+    travel. The reliable, keep-all publishers hold the whole timeline until delivered.
+    """
 
     def __init__(self, scenario: Scenario, **kwargs):
         super().__init__("scenario_player", **kwargs)
@@ -49,15 +57,18 @@ class TimelinePlayer(Node):
         self.status: ControllerStatus | None = None
         self.create_subscription(Clock, "/clock", self.on_clock, 100)
         self.create_subscription(ControllerStatus, "/controller/status", self.on_status, 10)
-        self.bounds = self.create_publisher(BoundCommand, "/controller/bounds", 10)
+        keep_all = QoSProfile(depth=1, history=HistoryPolicy.KEEP_ALL,
+                              reliability=ReliabilityPolicy.RELIABLE)
+        self.bounds = self.create_publisher(BoundCommand, "/controller/bounds", keep_all)
         self.pause_client = self.create_client(SetBool, "/sim/pause")
         self.targets = {}
         for e in scenario.timeline:
             if e.task and e.task not in self.targets:
                 kind = JointState if e.kind == "posture" else PointStamped
                 self.targets[e.task] = self.create_publisher(
-                    kind, f"/controller/targets/{e.task}", 10)
+                    kind, f"/controller/targets/{e.task}", keep_all)
         self.fired: list[tuple[float, str]] = []
+        self.sent: list = []
         #: events fire only once armed (the controller is subscribed): none can be lost
         self.armed = False
 
@@ -82,28 +93,39 @@ class TimelinePlayer(Node):
         self.status = msg
 
     def on_clock(self, msg: Clock):
-        """Fire every event due at this sim time."""
+        """Track the sim time; log the events whose time has come."""
         self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
-        while (self.armed and self.pending
-               and STATE0_TIME + self.pending[0].t <= self.sim_time + 1e-9):
-            self.fire(self.pending.pop(0))
+        while self.sent and self.sent[0].t + STATE0_TIME <= self.sim_time + 1e-9:
+            e = self.sent.pop(0)
+            self.get_logger().info(f"t = {e.t:.3f} s: {e.kind} event due")
+
+    def arm(self):
+        """Send the whole timeline, each event stamped with its sim time (see the class)."""
+        self.armed = True
+        for e in self.pending:
+            self.fire(e)
+        self.sent, self.pending = self.pending, []
 
     def fire(self, e):
-        """Publish one event."""
+        """Publish one event, stamped with its sim time."""
+        t_ns = round((STATE0_TIME + e.t) * 1e9)
+        stamp = Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
         if e.kind == "posture":
-            self.targets[e.task].publish(
-                JointState(name=list(e.joints), position=[float(v) for v in e.joints.values()]))
+            msg = JointState(name=list(e.joints), position=[float(v) for v in e.joints.values()])
+            msg.header.stamp = stamp
+            self.targets[e.task].publish(msg)
         elif e.kind == "target":
             msg = PointStamped()
             msg.header.frame_id = "world"
+            msg.header.stamp = stamp
             msg.point.x, msg.point.y, msg.point.z = e.point
             self.targets[e.task].publish(msg)
         else:
-            self.bounds.publish(BoundCommand(constraint_name=e.constraint, row=e.row,
-                                             bound=e.value, rate=e.rate))
-        self.fired.append((self.sim_time, e.kind))
-        self.get_logger().info(f"t = {self.sim_time - STATE0_TIME:.3f} s: {e.kind} event "
-                               f"(scheduled at {e.t:.3f} s)")
+            msg = BoundCommand(constraint_name=e.constraint, row=e.row, bound=e.value,
+                               rate=e.rate)
+            msg.header.stamp = stamp
+            self.bounds.publish(msg)
+        self.fired.append((e.t, e.kind))
 
 
 def set_paused(executor, player: TimelinePlayer, paused: bool, timeout: float = 30.0):
@@ -178,7 +200,7 @@ def run_in_process(scenario: Scenario, out: Path, timeout: float | None = None) 
     prep = prepare_output(scenario, out)
     context = rclpy.context.Context()
     rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
+    executor = make_executor("events", context)
     nodes = []
 
     def overrides(name):
@@ -201,7 +223,7 @@ def run_in_process(scenario: Scenario, out: Path, timeout: float | None = None) 
         nodes.append(controller)
         t0 = time.monotonic()
         _wait_for(executor, player.ready, 30.0, "the controller's subscriptions")
-        player.armed = True
+        player.arm()
         set_paused(executor, player, False)
         _wait_for(executor, lambda: player.done, timeout or 60.0 + 20.0 * scenario.duration,
                   "the end of the scenario", player, t0)
@@ -246,7 +268,7 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -
     procs = {}
     rclpy.init()
     player = TimelinePlayer(scenario)
-    executor = SingleThreadedExecutor()
+    executor = make_executor("events", player.context)
     executor.add_node(player)
     try:
         procs["mcap_recorder"] = _start(cmd("mcap_recorder", "mcap_recorder"),
@@ -275,7 +297,7 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -
             return player.done
 
         _wait_for(executor, lambda: player.ready() or running(), 60.0, "the controller")
-        player.armed = True
+        player.arm()
         set_paused(executor, player, False)
         _wait_for(executor, running, timeout or 60.0 + 20.0 * scenario.duration,
                   "the end of the scenario", player, t0)
