@@ -27,3 +27,21 @@ float64 total_time_us
 uint64 qp_failures
 uint64 missed_deadlines
 uint64 cycle_count
+
+# What the controller did this cycle.
+uint8 MODE_RUNNING = 0   # a command computed by the QP (possibly clamped by the guard)
+uint8 MODE_HOLD = 1      # the last valid command held (QP failure, bad input, waiting for data)
+uint8 MODE_RESYNC = 2    # the reference re-synchronised to the measured state this cycle
+uint8 MODE_FAULT = 3     # a fault was declared this cycle (e.g. a run of encoder outliers)
+uint8 mode
+
+# Cumulative counts since start (per kind on /diagnostics): inputs rejected (messages, set-points,
+# bounds, parameters), encoder samples replaced by the gate's prediction, faults declared,
+# cycles whose command the guard clamped, re-initialisations (the clock went back), cycles run
+# with an IMU sample older than their joint state.
+uint64 rejected_inputs
+uint64 measurement_outliers
+uint64 measurement_faults
+uint64 guard_activations
+uint64 resets
+uint64 imu_stale

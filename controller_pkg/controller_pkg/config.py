@@ -29,6 +29,12 @@ Schema (every key optional unless marked; ranges are checked, errors name the pa
     constraints:                    # name -> geometry fields + formulation
       left_shoulder: {type: joint_position, joints: [L_SHOULDER_R, L_SHOULDER_P],
                       formulation: {type: adaptive_gains, h_d: 0.1}}
+    safety:                         # see controller_pkg.safety
+      leash: 0.2                    # largest |q* - q_measured| [rad], > 0
+      velocity_limit: 0.0           # [rad/s] for joints whose URDF limit is 0 (0: none)
+      gate: {max_acceleration: 1000.0,   # unexplained joint acceleration [rad/s^2], > 0
+             noise: 0.002,               # encoder noise allowance [rad], >= 0
+             max_consecutive: 20}        # outliers in a row that make a fault, >= 1
 """
 
 from collections.abc import Mapping
@@ -54,6 +60,7 @@ from controller_pkg.qp.constraint_pair import ConstraintPair
 from controller_pkg.qp.proxqp_solver import ProxQpSolver
 from controller_pkg.qp.qp_builder import QpBuilder
 from controller_pkg.robot_model import RobotModel
+from controller_pkg.safety import CommandGuard, JointMeasurementGate
 from controller_pkg.tasks import JVRC1_POSTURE_WEIGHTS, TASK_TYPES, joint_weights
 from controller_pkg.tasks.posture_task import PostureTask
 
@@ -63,7 +70,9 @@ JVRC1_CONTACTS = {
     "right_foot": {"frame": "R_ANKLE_P_S"},
 }
 
-_TOP_KEYS = ("dt", "integration", "estimator", "qp", "contacts", "tasks", "constraints")
+#: The top-level keys of a controller configuration.
+CONFIG_KEYS = ("dt", "integration", "estimator", "qp", "contacts", "tasks", "constraints",
+               "safety")
 
 
 def _section(cfg: Mapping, key: str, where: str, allowed) -> Mapping:
@@ -189,7 +198,7 @@ def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controlle
     Raises:
         ConfigurationError: (or a subclass) naming the parameter and its allowed range.
     """
-    cfg = _section(cfg, "", "", _TOP_KEYS)
+    cfg = _section(cfg, "", "", CONFIG_KEYS)
     robot = robot or RobotModel.jvrc1()
     dt = _number(cfg, "dt", "", 0.005, low=0.0, high=1.0, low_open=True)
     integration = _choice(cfg, "integration", "", INTEGRATION_MODES, "reference")
@@ -226,7 +235,32 @@ def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controlle
         eps_abs=_number(qcfg, "eps_abs", "qp", 1e-6, low=0.0, low_open=True),
         max_iter=int(_number(qcfg, "max_iter", "qp", 200, low=1)),
     )
-    return Controller(robot, estimator, builder, solver, integration=integration)
+    guard, gate = build_safety(robot, cfg, dt)
+    return Controller(robot, estimator, builder, solver, integration=integration, guard=guard,
+                      gate=gate)
+
+
+def build_safety(robot: RobotModel, cfg: Mapping, dt: float):
+    """The command guard and the encoder gate from the ``safety`` section."""
+    scfg = _section(cfg, "safety", "", ("leash", "velocity_limit", "gate"))
+    gcfg = _section(scfg, "gate", "safety", ("max_acceleration", "noise", "max_consecutive"))
+    lim = robot.limits
+    fallback = _number(scfg, "velocity_limit", "safety", 0.0, low=0.0)
+    v_max = np.where(lim.v_max > 0, lim.v_max, fallback)
+    if np.any(v_max <= 0):
+        missing = [n for n, v in zip(robot.joint_names, v_max, strict=True) if v <= 0]
+        raise ConfigurationError("safety.velocity_limit", f"the URDF gives no velocity limit "
+                                 f"for {missing[:5]}: set one > 0 [rad/s]")
+    guard = CommandGuard(lim.q_min, lim.q_max, v_max, dt,
+                         leash=_number(scfg, "leash", "safety", 0.2, low=0.0, low_open=True))
+    gate = JointMeasurementGate(
+        v_max,
+        max_acceleration=_number(gcfg, "max_acceleration", "safety.gate", 1000.0, low=0.0,
+                                 low_open=True),
+        noise=_number(gcfg, "noise", "safety.gate", 2e-3, low=0.0),
+        max_consecutive=int(_number(gcfg, "max_consecutive", "safety.gate", 20, low=1)),
+    )
+    return guard, gate
 
 
 def _sole_offset(robot: RobotModel, contact: FootContact) -> np.ndarray:

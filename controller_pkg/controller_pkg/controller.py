@@ -13,6 +13,7 @@ from controller_pkg.qp.proxqp_solver import ProxQpSolver
 from controller_pkg.qp.qp_builder import QpBuilder
 from controller_pkg.qp.qp_solver import QpSolver
 from controller_pkg.robot_model import RobotModel
+from controller_pkg.safety import CommandGuard, JointMeasurementGate
 
 #: How q* is integrated: from the previous command (mc_rtc's way, the default) or from the
 #: estimated state every cycle (kept to show the difference, see DESIGN.md).
@@ -108,6 +109,8 @@ class StepResult:
         vdot: QP accelerations, shape (nv,).
         forces: contact forces, shape (n_forces,) (each in its contact's axes).
         resynchronised: whether the reference was reset to the estimated state this step.
+        outliers: joints whose encoder sample the gate replaced by its prediction, (n,) bool.
+        guard: the command guard's activations this step (see ``safety.GUARD_KINDS``).
     """
 
     t: float
@@ -119,6 +122,8 @@ class StepResult:
     vdot: np.ndarray
     forces: np.ndarray
     resynchronised: bool
+    outliers: np.ndarray
+    guard: tuple[str, ...]
     #: (static part per constraint, that cycle's (rows, formulation rows)), for `constraints`
     _records: tuple = field(repr=False, compare=False)
 
@@ -157,8 +162,14 @@ class Controller:
         \dot q^*_{k+1} = \dot q^*_k + \ddot q^*\,dt
 
     and re-synchronised to the estimated state at start and after :meth:`hold` (or a failed
-    step); with ``"measured"`` it starts from the estimated state every cycle. q* is clipped to
-    the joint limits (qd* zeroed where it points outwards).
+    step); with ``"measured"`` it starts from the estimated state every cycle.
+
+    Around each cycle (see :mod:`controller_pkg.safety`): the encoder sample passes a
+    measurement gate first (outliers replaced by a prediction; a run of them on a joint is a
+    fault that re-synchronises), and the command passes the guard last (limits, velocity,
+    step, leash); the guarded command is also the reference integrated next cycle. A time
+    that does not increase (a simulator reset or restart) re-initialises the controller on
+    the new state: estimator, gate, guard, solver, formulations.
 
     Args:
         robot: the robot model.
@@ -166,10 +177,13 @@ class Controller:
         builder: the QP builder (tasks, contacts, constraints, dt).
         solver: the QP solver; default a warm-started ProxQP.
         integration: "reference" or "measured".
+        guard: the command guard; default the model's limits, a 0.2 rad leash.
+        gate: the encoder gate; default the model's velocity limits.
     """
 
     def __init__(self, robot: RobotModel, estimator: StateEstimator, builder: QpBuilder,
-                 solver: QpSolver | None = None, integration: str = "reference"):
+                 solver: QpSolver | None = None, integration: str = "reference",
+                 guard: CommandGuard | None = None, gate: JointMeasurementGate | None = None):
         if integration not in INTEGRATION_MODES:
             raise ConfigurationError(
                 "integration", f"one of {INTEGRATION_MODES}, got {integration!r}"
@@ -185,7 +199,11 @@ class Controller:
         self._last = None
         self._resync = True
         self._started = False
-        self._q_min, self._q_max = robot.limits.q_min, robot.limits.q_max
+        lim = robot.limits
+        self.guard = guard or CommandGuard(lim.q_min, lim.q_max, lim.v_max, self.dt)
+        self.gate = gate or JointMeasurementGate(lim.v_max)
+        self._qdd = None  # the last commanded joint accelerations (the gate's prediction)
+        self._t = None
 
     @property
     def last_command(self) -> JointCommand | None:
@@ -193,11 +211,19 @@ class Controller:
         return self._last
 
     def reset(self) -> None:
-        """Restart: estimator, solver warm start, formulations; the reference resyncs."""
+        """Restart on the next state: estimator, gate, guard, solver, formulations, reference.
+
+        The last command is forgotten too: it belongs to the robot state before the restart.
+        """
         self.estimator.reset()
         self.solver.reset()
+        self.gate.reset()
+        self.guard.reset(None)
         self._started = False
         self._resync = True
+        self._last = None
+        self._qdd = None
+        self._t = None
 
     def hold(self) -> JointCommand | None:
         """Hold the last valid command; the next step re-synchronises the reference."""
@@ -229,7 +255,12 @@ class Controller:
         t0 = time.perf_counter()
         if not isinstance(imu, ImuReading):
             imu = ImuReading(*imu)
-        state = self.estimator.estimate(t, joint_positions, imu)
+        if self._t is not None and not t > self._t:
+            self.reset()  # time went back or stood still: a new run of the robot
+        gated = self.gate.check(t, joint_positions, self._qdd)
+        if gated.fault.any():
+            self._resync = True  # a real jump of the joints: start again from them
+        state = self.estimator.estimate(t, gated.q, imu)
         t1 = time.perf_counter()
         kin = update_kinematics(self.robot, self.kin, state.q, state.v, dynamics=True)
         t2 = time.perf_counter()
@@ -247,14 +278,11 @@ class Controller:
             q_ref, qd_ref = self._q_cmd, self._qd_cmd
         qdd = vdot[6:]
         dt = self.dt
-        q_cmd = q_ref + qd_ref * dt + 0.5 * dt * dt * qdd
-        qd_cmd = qd_ref + qdd * dt
-        low, high = q_cmd < self._q_min, q_cmd > self._q_max
-        if low.any() or high.any():
-            q_cmd = np.clip(q_cmd, self._q_min, self._q_max)
-            qd_cmd = np.where(low, np.maximum(qd_cmd, 0.0), np.where(high, np.minimum(qd_cmd, 0.0),
-                                                                     qd_cmd))
+        guarded = self.guard.apply(q_ref + qd_ref * dt + 0.5 * dt * dt * qdd,
+                                   qd_ref + qdd * dt, state.q[7:])
+        q_cmd, qd_cmd = guarded.q, guarded.qd
         self._q_cmd, self._qd_cmd = q_cmd, qd_cmd
+        self._qdd, self._t = qdd.copy(), float(t)
         self._resync, self._started = False, True
         command = JointCommand(self.robot.joint_names, q_cmd.copy(), qd_cmd.copy(), tau.copy())
         self._last = command
@@ -267,5 +295,5 @@ class Controller:
         t5 = time.perf_counter()
         times = PhaseTimes(t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t0)
         return StepResult(float(t), command, times, sol.status, sol.iterations,
-                          state, vdot.copy(), forces.copy(), resync,
-                          (static, problem.constraint_rows))
+                          state, vdot.copy(), forces.copy(), resync, gated.outliers,
+                          guarded.activated, (static, problem.constraint_rows))

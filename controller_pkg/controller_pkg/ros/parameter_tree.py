@@ -10,11 +10,13 @@ lists of pairs (``pairs``: body names, ``vertices``: x y) are written flat and r
 
 import array
 
+from controller_pkg.config import CONFIG_KEYS
+
 #: Fields given flat in ROS parameters and regrouped by two for the library.
 PAIRED_FIELDS = ("pairs", "vertices")
 
 #: Top-level keys of the library's configuration (see ``controller_pkg.config``).
-CONFIG_PREFIXES = ("dt", "integration", "estimator", "qp", "contacts", "tasks", "constraints")
+CONFIG_PREFIXES = CONFIG_KEYS
 
 
 def _plain(value):

@@ -19,6 +19,7 @@ import time
 
 import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (
@@ -26,6 +27,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -33,12 +35,13 @@ from sensor_msgs.msg import Imu, JointState
 
 from constraint_msgs.msg import BoundCommand, ConstraintStateArray, ControllerStatus
 from controller_pkg.config import build_controller
-from controller_pkg.errors import ControllerError
+from controller_pkg.errors import ConfigurationError, ControllerError
 from controller_pkg.robot_model import JVRC1_FINGER_JOINTS, RobotModel
 from controller_pkg.ros import conversions as conv
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.joint_state_serializer import JointStateSerializer
 from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
+from controller_pkg.safety.fault_log import FaultLog
 from controller_pkg.schedule import EventSchedule
 
 #: Controller configuration used when the params file has no ``tasks``: stand and hold both
@@ -48,6 +51,26 @@ DEFAULT_TASKS = {
     "com": {"type": "com", "kp": 10.0, "weight": 100.0},
     "right_hand": {"type": "frame_position", "frame": "r_wrist", "kp": 50.0, "weight": 100.0},
 }
+
+#: The node's own parameters (the controller configuration is under CONFIG_PREFIXES).
+NODE_PARAMETERS = ("robot.urdf_path", "robot.package_dirs", "robot.locked_joints",
+                   "robot.imu_frame", "targets.max_distance", "publish_constraints", "sync_imu",
+                   "log_throttle")
+
+#: Kinds of FaultLog event that are rejected inputs (the others are faults and holds).
+REJECTION_KINDS = ("input", "imu", "target", "bound", "joint_states", "stamp")
+
+#: A joint state stamped this much after the last one is not adopted at once [ns].
+STAMP_JUMP_NS = 1_000_000_000
+#: Consecutive, regularly spaced states after such a jump that make it a new clock.
+FUTURE_RUN = 20
+
+#: Period of the check for another publisher of /joint_commands [s].
+PEER_CHECK_PERIOD = 0.25
+#: A controller that finds another one after fewer cycles than this is the second [cycles].
+SECOND_CONTROLLER_CYCLES = 400
+#: Period of /diagnostics [s].
+DIAGNOSTICS_PERIOD = 1.0
 
 #: Node options that may change at run time.
 RUNTIME_OPTIONS = ("targets.max_distance", "publish_constraints", "log_throttle", "sync_imu")
@@ -77,6 +100,12 @@ class QpControllerNode(Node):
         self.pending = None  # a joint state waiting for its IMU sample
         self.imu_stale = 0  # cycles run with an IMU sample older than their state
         self.schedule = EventSchedule()
+        self.faults = FaultLog(self.options["log_throttle"])
+        self.resets = 0
+        self.guard_cycles = 0
+        self._faults_seen = 0
+        self._future: list = []  # consecutive states stamped far ahead (see _future_stamp)
+        self._jump_ns = STAMP_JUMP_NS
         self.t = 0.0
         self.t_ns = 0
         self.cycles = 0
@@ -103,6 +132,11 @@ class QpControllerNode(Node):
         for name, task in self.tasks.items():
             self._subscribe_target(name, task)
         self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.refused = ""  # why this controller does not command the robot ("" = it does)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(PEER_CHECK_PERIOD, self._check_peers, clock=steady)
+        self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics, clock=steady)
         self.get_logger().info(
             f"qp_controller ready: {len(self.tasks)} tasks ({', '.join(self.tasks)}), "
             f"{len(self.constraints)} constraints ({', '.join(self.constraints) or 'none'}), "
@@ -147,7 +181,20 @@ class QpControllerNode(Node):
                           imu_frame=self.get_parameter("robot.imu_frame").value)
 
     def _controller_config(self) -> dict:
-        """The library's config dict from every parameter under a config prefix."""
+        """The library's config dict from every parameter under a config prefix.
+
+        Raises:
+            ConfigurationError: a parameter that is neither a node option nor under a
+                configuration key (a misspelled key, e.g. ``taskz``), named.
+        """
+        unknown = sorted(
+            name for name in self._parameter_overrides
+            if name.split(".")[0] not in CONFIG_PREFIXES and not self.has_parameter(name)
+            and name != "use_sim_time")
+        if unknown:
+            raise ConfigurationError(unknown[0], "unknown parameter; the node takes "
+                                     f"{', '.join(NODE_PARAMETERS)} and the configuration "
+                                     f"keys {', '.join(CONFIG_PREFIXES)}")
         overrides = {
             name: p.value for name, p in self._parameter_overrides.items()
             if name.split(".")[0] in CONFIG_PREFIXES
@@ -205,18 +252,22 @@ class QpControllerNode(Node):
         return ""
 
     # ------------------------------------------------------------------------------- inputs
-    def _warn(self, text: str):
-        self.rejected += 1
+    def _warn(self, text: str, kind: str = "input"):
+        """Count a rejection (or fault) of ``kind`` and log it (one throttle per kind)."""
+        if kind in REJECTION_KINDS:
+            self.rejected += 1
         self.last_error = text
-        self.get_logger().warning(
-            text, throttle_duration_sec=self.options["log_throttle"])
+        self.faults.period = self.options["log_throttle"]
+        line = self.faults.record(kind, text)
+        if line is not None:
+            self.get_logger().warning(line)
 
     def on_imu(self, msg: Imu):
         """Keep the latest IMU reading (checked); run the cycle that waited for it."""
         try:
             self.imu = conv.imu_reading(msg)
         except conv.MessageError as exc:
-            self._warn(f"imu rejected: {exc}")
+            self._warn(f"imu rejected: {exc}", "imu")
             return
         self.imu_stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
         pending = self.pending
@@ -240,7 +291,7 @@ class QpControllerNode(Node):
     def _check_frame(self, task, frame_id: str) -> bool:
         if frame_id not in ("", "world"):
             self._warn(f"target for '{task.name}' rejected: unknown frame '{frame_id}' "
-                       "(targets are expressed in 'world')")
+                       "(targets are expressed in 'world')", "target")
             return False
         return True
 
@@ -250,14 +301,15 @@ class QpControllerNode(Node):
             return
         p = np.array([msg.point.x, msg.point.y, msg.point.z])
         if not np.all(np.isfinite(p)):
-            self._warn(f"target for '{task.name}' rejected: point is NaN/Inf")
+            self._warn(f"target for '{task.name}' rejected: point is NaN/Inf", "target")
             return
         base = self.controller.kin.q[0:3]
         reach = self.options["targets.max_distance"]
         dist = float(np.linalg.norm(p - base))
         if dist > reach:
             self._warn(f"target for '{task.name}' rejected: point {p.round(3).tolist()} is "
-                       f"{dist:.2f} m from the base, beyond targets.max_distance {reach} m")
+                       f"{dist:.2f} m from the base, beyond targets.max_distance {reach} m",
+                       "target")
             return
         self._schedule(msg.header.stamp, f"target for '{task.name}'",
                        lambda _t: self._apply_target(task, p))
@@ -269,7 +321,8 @@ class QpControllerNode(Node):
         o = msg.pose.orientation
         quat = np.array([o.x, o.y, o.z, o.w])
         if not np.all(np.isfinite(quat)) or abs(np.linalg.norm(quat) - 1.0) > 1e-3:
-            self._warn(f"target for '{task.name}' rejected: orientation is not a unit quaternion")
+            self._warn(f"target for '{task.name}' rejected: orientation is not a unit "
+                       "quaternion", "target")
             return
         self._schedule(msg.header.stamp, f"target for '{task.name}'",
                        lambda _t: self._apply_target(task, quat))
@@ -280,7 +333,7 @@ class QpControllerNode(Node):
         unknown = [n for n in target if n not in self.robot.joint_names]
         if unknown or len(msg.name) != len(msg.position):
             self._warn(f"posture target rejected: unknown joints {unknown[:5]} or "
-                       f"{len(msg.position)} positions for {len(msg.name)} names")
+                       f"{len(msg.position)} positions for {len(msg.name)} names", "target")
             return
         self._schedule(msg.header.stamp, f"target for '{task.name}'",
                        lambda _t: self._apply_target(task, target))
@@ -291,13 +344,13 @@ class QpControllerNode(Node):
             self.schedule.push(stamp.sec * 1_000_000_000 + stamp.nanosec, self.t_ns, what,
                                apply)
         except ValueError as exc:
-            self._warn(f"{what} rejected: {exc}")
+            self._warn(f"{what} rejected: {exc}", "stamp")
 
     def _apply_target(self, task, target):
         try:
             task.set_target(target)
         except ControllerError as exc:
-            self._warn(f"target for '{task.name}' rejected: {exc}")
+            self._warn(f"target for '{task.name}' rejected: {exc}", "target")
             return
         self.get_logger().info(f"new target for '{task.name}'")
 
@@ -306,7 +359,7 @@ class QpControllerNode(Node):
         pair = self.constraints.get(msg.constraint_name)
         if pair is None:
             self._warn(f"bound command rejected: unknown constraint '{msg.constraint_name}'; "
-                       f"constraints: {', '.join(self.constraints) or 'none'}")
+                       f"constraints: {', '.join(self.constraints) or 'none'}", "bound")
             return
         self._schedule(msg.header.stamp, f"bound command for '{msg.constraint_name}'",
                        lambda t: self._apply_bound(pair, msg, t))
@@ -315,7 +368,7 @@ class QpControllerNode(Node):
         try:
             pair.geometry.bound.set(msg.bound, msg.rate, t, msg.row)
         except ControllerError as exc:
-            self._warn(f"bound command rejected: {exc}")
+            self._warn(f"bound command rejected: {exc}", "bound")
             return
         self.get_logger().info(
             f"bound of '{msg.constraint_name}' row {msg.row} -> {msg.bound} (rate {msg.rate}) "
@@ -331,17 +384,51 @@ class QpControllerNode(Node):
                 self.pub_cmd.publish(self.last_answer)
             return
         if self.last_stamp is not None and key < self.last_stamp:
-            self._warn(f"joint_states rejected: stamp {key} older than the last {self.last_stamp}")
-            return
+            self._restart(key)
+        elif self.last_stamp is not None and _ns(key) - _ns(self.last_stamp) > self._jump_ns:
+            if not self._future_stamp(key):
+                return
+        else:
+            self._future.clear()
         if self.pending is not None:
             # a newer state came before the IMU sample of the pending one: run that one now
             pending, self.pending = self.pending, None
             self.imu_stale += 1
             self._cycle(pending)
-        if self.options["sync_imu"] and self.imu_stamp is not None and self.imu_stamp < key:
-            self.pending = msg
+        if self.options["sync_imu"] and (self.imu_stamp is None or self.imu_stamp < key):
+            self.pending = msg  # answered when its IMU sample comes (or with the next state)
             return
         self._cycle(msg)
+
+    def _restart(self, key):
+        """The clock went back (a simulator reset or restart): start again on this state."""
+        self.resets += 1
+        self._warn(f"clock went back from {_ns(self.last_stamp) * 1e-9:.3f} s to "
+                   f"{_ns(key) * 1e-9:.3f} s: re-initialising the controller on the new state "
+                   f"({len(self.schedule)} scheduled inputs dropped)", "reset")
+        self.controller.reset()
+        self.schedule.clear()
+        self.pending, self.imu, self.imu_stamp = None, None, None
+        self.last_stamp, self.last_answer, self._future = None, None, []
+
+    def _future_stamp(self, key) -> bool:
+        """A stamp far ahead of the last: rejected, unless the clock really jumped.
+
+        The clock is taken to have jumped when ``FUTURE_RUN`` such states in a row follow each
+        other normally; the controller then re-initialises on the new clock.
+        """
+        run = self._future
+        if run and 0 < _ns(key) - _ns(run[-1]) <= self._jump_ns:
+            run.append(key)
+        else:
+            run[:] = [key]
+        if len(run) < FUTURE_RUN:
+            self._warn(f"joint_states rejected: stamp {_ns(key) * 1e-9:.3f} s is more than "
+                       f"{self._jump_ns * 1e-9:g} s after the last state "
+                       f"({_ns(self.last_stamp) * 1e-9:.3f} s)", "stamp")
+            return False
+        self._restart(key)
+        return True
 
     def _cycle(self, msg: JointState):
         """One control cycle, answering this state (same stamp)."""
@@ -354,7 +441,7 @@ class QpControllerNode(Node):
         try:
             q_meas = self.joint_order.positions(msg)
         except conv.MessageError as exc:
-            self._warn(f"joint_states rejected: {exc}")
+            self._warn(f"joint_states rejected: {exc}", "joint_states")
             self._publish_hold(stamp, "bad joint_states")
             return
         self.t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
@@ -371,7 +458,8 @@ class QpControllerNode(Node):
         except ControllerError as exc:
             self.qp_failures += 1
             self.controller.hold()
-            self._warn(f"control cycle {self.cycles} failed, holding the last command: {exc}")
+            self._warn(f"control cycle {self.cycles} failed, holding the last command: {exc}",
+                       "qp_failure")
             self._publish_hold(stamp, str(exc))
             return
         c = result.command
@@ -382,12 +470,70 @@ class QpControllerNode(Node):
         total = time.perf_counter() - t_start
         if total > self.dt:
             self.missed_deadlines += 1
+        if result.guard:
+            self.guard_cycles += 1
+            self._warn(f"command guard clamped the command ({', '.join(result.guard)}) at "
+                       f"t = {self.t:.3f} s", "guard")
+        if result.outliers.any():
+            bad = [self.robot.joint_names[i] for i in np.flatnonzero(result.outliers)[:5]]
+            self._warn(f"encoder outliers replaced by their prediction: {bad}", "outlier")
+        mode = ControllerStatus.MODE_RESYNC if result.resynchronised else \
+            ControllerStatus.MODE_RUNNING
+        if self.controller.gate.fault_count > self._faults_seen:
+            self._faults_seen = self.controller.gate.fault_count
+            mode = ControllerStatus.MODE_FAULT
+            self._warn("encoder fault: a run of outliers; re-synchronised on the measured "
+                       "joints", "fault")
         self._publish_status(stamp, conv.status_code(result.qp_status), result.qp_status,
-                             result.qp_iterations, result.times, total)
+                             result.qp_iterations, result.times, total, mode)
 
     def _answer(self, msg: bytes):
+        if self.refused:
+            return  # another controller commands the robot: never two at once
         self.last_answer = msg
         self.pub_cmd.publish(msg)
+
+    def _check_peers(self):
+        """Detect another publisher of /joint_commands; refuse to run if this one came second.
+
+        Both publish during the discovery delay (a fraction of a second); the one that had run
+        for fewer than SECOND_CONTROLLER_CYCLES cycles stops commanding and says so.
+        """
+        others = [i for i in self.get_publishers_info_by_topic("/joint_commands")
+                  if (i.node_name, i.node_namespace) != (self.get_name(), self.get_namespace())]
+        if not others or self.refused:
+            if others and self.refused:
+                self._warn(self.refused, "second_controller")
+            return
+        names = ", ".join(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in others)
+        if self.cycles < SECOND_CONTROLLER_CYCLES:
+            self.refused = (f"another node publishes /joint_commands ({names}): this "
+                            "controller came second and does not command the robot")
+            self.get_logger().error(self.refused)
+        self._warn(f"another node publishes /joint_commands ({names})", "second_controller")
+
+    def publish_diagnostics(self):
+        """Counters by kind on /diagnostics (diagnostic_msgs/DiagnosticArray)."""
+        level = DiagnosticStatus.OK
+        if self.refused or self.controller.gate.fault_count:
+            level = DiagnosticStatus.ERROR
+        elif self.faults.counts:
+            level = DiagnosticStatus.WARN
+        ctl = self.controller
+        values = {"cycles": self.cycles, "qp_failures": self.qp_failures,
+                  "missed_deadlines": self.missed_deadlines, "rejected_inputs": self.rejected,
+                  "measurement_outliers": ctl.gate.outlier_count,
+                  "measurement_faults": ctl.gate.fault_count, "guard_cycles": self.guard_cycles,
+                  "resets": self.resets, "imu_stale": self.imu_stale,
+                  **{f"guard.{k}": v for k, v in ctl.guard.counts.items()},
+                  **{f"events.{k}": v for k, v in sorted(self.faults.counts.items())}}
+        status = DiagnosticStatus(
+            level=level, name=f"{self.get_name()}: controller", hardware_id="qp_controller",
+            message=self.refused or self.last_error[:200] or "running",
+            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(msg)
 
     def _publish_hold(self, stamp, reason: str):
         """Answer the state with the last valid command (or the measured posture)."""
@@ -401,11 +547,16 @@ class QpControllerNode(Node):
         code = ControllerStatus.QP_NOT_RUN if "waiting" in reason else ControllerStatus.QP_ERROR
         self._publish_status(stamp, code, reason, 0, None, 0.0)
 
-    def _publish_status(self, stamp, code, text, iterations, times, total):
+    def _publish_status(self, stamp, code, text, iterations, times, total,
+                        mode=ControllerStatus.MODE_HOLD):
+        ctl = self.controller
         msg = ControllerStatus(
             qp_status=code, qp_status_text=text[:200], iterations=int(iterations),
             qp_failures=self.qp_failures, missed_deadlines=self.missed_deadlines,
-            cycle_count=self.cycles, total_time_us=total * 1e6,
+            cycle_count=self.cycles, total_time_us=total * 1e6, mode=mode,
+            rejected_inputs=self.rejected, measurement_outliers=ctl.gate.outlier_count,
+            measurement_faults=ctl.gate.fault_count, guard_activations=self.guard_cycles,
+            resets=self.resets, imu_stale=self.imu_stale,
         )
         if times is not None:
             msg.estimate_time_us = times.estimate * 1e6
@@ -413,6 +564,10 @@ class QpControllerNode(Node):
             msg.solve_time_us = times.solve * 1e6
         msg.header.stamp = stamp
         self.pub_status.publish(msg)
+
+
+def _ns(key) -> int:
+    return key[0] * 1_000_000_000 + key[1]
 
 
 def _key(msg) -> tuple[int, int]:

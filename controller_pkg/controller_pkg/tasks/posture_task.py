@@ -28,6 +28,10 @@ def joint_weights(robot: RobotModel, patterns: Mapping[str, float], default: flo
     return w
 
 
+#: How far beyond a joint limit a posture target may be [rad].
+MAX_LIMIT_EXCESS = 0.5
+
+
 class PostureTask(Task):
     r"""Actuated joints to a target posture.
 
@@ -60,9 +64,17 @@ class PostureTask(Task):
         self.set_target(robot.q_reference[7:] if target is None else target)
 
     def set_target(self, target) -> None:
-        """New target: shape (n_joints,) in [rad], or a mapping joint name -> position."""
+        """New target: shape (n_joints,) in [rad], or a mapping joint name -> position.
+
+        A mapping changes the joints it names; the others keep their current targets. A target
+        may lie beyond a joint limit (the joint-limit constraint then holds the joint at its
+        bound: the paper's IV-B drives the shoulder 0.26 rad past it) but not by more than
+        MAX_LIMIT_EXCESS (TaskDefinitionError naming the joint): such a set-point is a mistake
+        whose pull would dominate the whole posture.
+        """
         if isinstance(target, Mapping):
-            full = self.robot.q_reference[7:].copy()
+            current = getattr(self, "target", None)
+            full = (self.robot.q_reference[7:] if current is None else current).copy()
             for name, value in target.items():
                 full[self.robot.joint_index(name)] = float(value)
             target = full
@@ -71,6 +83,15 @@ class PostureTask(Task):
             raise TaskDefinitionError(
                 f"{self.name}.target", f"expected {self.dim} finite joint positions"
             )
+        lim, excess = self.robot.limits, MAX_LIMIT_EXCESS
+        out = np.flatnonzero((target < lim.q_min - excess) | (target > lim.q_max + excess))
+        if out.size:
+            i = int(out[0])
+            raise TaskDefinitionError(
+                f"{self.name}.target", f"{self.robot.joint_names[i]} = {target[i]:.4g} rad is "
+                f"more than {excess} rad outside its limits [{lim.q_min[i]:.4g}, "
+                f"{lim.q_max[i]:.4g}] rad"
+                + (f" ({out.size} joints so far out)" if out.size > 1 else ""))
         self.target = target.copy()
 
     def evaluate(self, robot: RobotModel, kin: KinematicsState):
