@@ -11,11 +11,13 @@ Schema (every key optional unless marked; ranges are checked, errors name the pa
       velocity_cutoff_hz: 0.0       # joint velocity low-pass [Hz], >= 0 (0: none)
       ground_height: 0.0            # [m]
       initial_base_xy: [0.0, 0.0]   # [m]
+      imu_tilt_tolerance: 0.0873    # IMU vs feet vertical [rad] before an outlier (0: off)
     qp:
       eliminate_torque: true        # x = [vdot, f] (fast) or [vdot, tau, f]
       regularization: {vdot: 1.0e-6, tau: 0.0, force: 1.0e-6}   # >= 0
       eps_abs: 1.0e-6               # > 0
-      max_iter: 200                 # >= 1
+      max_iter: 20                  # outer iterations, >= 1
+      max_iter_in: 10               # inner iterations per outer one, >= 1
     contacts:                       # default: JVRC-1's two feet
       left_foot: {frame: L_ANKLE_P_S, sole_center: [0.038, 0, -0.1077],
                   sole_half_size: [0.099, 0.042], mu: 0.7, gamma: 10.0}
@@ -29,6 +31,10 @@ Schema (every key optional unless marked; ranges are checked, errors name the pa
     constraints:                    # name -> geometry fields + formulation
       left_shoulder: {type: joint_position, joints: [L_SHOULDER_R, L_SHOULDER_P],
                       formulation: {type: adaptive_gains, h_d: 0.1}}
+    balance:                        # CoM in the feet's support polygon (off by default: it
+      enabled: false                # does not yet keep a far hand target from toppling)
+      margin: 0.02                  # inward [m], >= 0
+      formulation: {type: adaptive_gains, h_d: 0.03}
     safety:                         # see controller_pkg.safety
       leash: 0.2                    # largest |q* - q_measured| [rad], > 0
       velocity_limit: 0.0           # [rad/s] for joints whose URDF limit is 0 (0: none)
@@ -42,6 +48,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from controller_pkg.constraints import GEOMETRIES
+from controller_pkg.constraints.support_polygon import SupportPolygon
 from controller_pkg.contacts.foot_contact import (
     JVRC1_SOLE_CENTER,
     JVRC1_SOLE_HALF_SIZE,
@@ -72,7 +79,7 @@ JVRC1_CONTACTS = {
 
 #: The top-level keys of a controller configuration.
 CONFIG_KEYS = ("dt", "integration", "estimator", "qp", "contacts", "tasks", "constraints",
-               "safety")
+               "balance", "safety")
 
 
 def _section(cfg: Mapping, key: str, where: str, allowed) -> Mapping:
@@ -192,6 +199,27 @@ def build_constraints(robot: RobotModel, cfg: Mapping):
     return pairs
 
 
+def build_balance(robot: RobotModel, cfg: Mapping, contacts) -> list[ConstraintPair]:
+    """The default balance constraint (``balance``): CoM in the support polygon of the feet."""
+    bcfg = _section(cfg, "balance", "", ("enabled", "margin", "formulation"))
+    enabled = bcfg.get("enabled", False)
+    if not isinstance(enabled, bool):
+        raise ConfigurationError("balance.enabled", f"must be true or false, got {enabled!r}")
+    if not enabled or not contacts:
+        return []
+    if "balance" in _section(cfg, "constraints", "", None):
+        raise ConfigurationError("constraints.balance", "the name is taken by the default "
+                                 "balance constraint: rename it or set balance.enabled false")
+    fcfg = dict(_section(bcfg, "formulation", "balance", None) or
+                {"type": "adaptive_gains", "h_d": 0.03})
+    fkind = _choice(fcfg, "type", "balance.formulation", tuple(FORMULATIONS), None)
+    fargs = {k: v for k, v in fcfg.items() if k != "type"}
+    geometry = SupportPolygon("balance", robot, contacts,
+                              _number(bcfg, "margin", "balance", 0.02, low=0.0))
+    return [ConstraintPair(geometry,
+                           FORMULATIONS[fkind].from_config(fargs, "balance.formulation"))]
+
+
 def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controller:
     """A controller from a config dict (see the module docstring); default robot JVRC-1.
 
@@ -206,12 +234,14 @@ def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controlle
         tasks = build_tasks(robot, cfg)
         contacts = build_contacts(robot, cfg)
         constraints = build_constraints(robot, cfg)
+        constraints += build_balance(robot, cfg, contacts)
     except ConfigurationError:
         raise
     except ControllerError as exc:  # e.g. FrameNotFound from a task or contact
         raise ConfigurationError("config", str(exc)) from exc
     ecfg = _section(cfg, "estimator", "", ("yaw", "base_velocity", "velocity_cutoff_hz",
-                                           "ground_height", "initial_base_xy"))
+                                           "ground_height", "initial_base_xy",
+                                           "imu_tilt_tolerance"))
     anchors = [Anchor(c.name, robot, c.frame, _sole_offset(robot, c)) for c in contacts]
     estimator = KinematicInertialEstimator(
         robot, anchors,
@@ -221,8 +251,11 @@ def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controlle
         velocity_cutoff_hz=_number(ecfg, "velocity_cutoff_hz", "estimator", 0.0, low=0.0),
         ground_height=_number(ecfg, "ground_height", "estimator", 0.0),
         initial_base_xy=ecfg.get("initial_base_xy", (0.0, 0.0)),
+        imu_tilt_tolerance=_number(ecfg, "imu_tilt_tolerance", "estimator", 0.0873, low=0.0,
+                                   high=3.14),
     )
-    qcfg = _section(cfg, "qp", "", ("eliminate_torque", "regularization", "eps_abs", "max_iter"))
+    qcfg = _section(cfg, "qp", "", ("eliminate_torque", "regularization", "eps_abs", "max_iter",
+                                    "max_iter_in"))
     rcfg = _section(qcfg, "regularization", "qp", ("vdot", "tau", "force"))
     reg = tuple(_number(rcfg, k, "qp.regularization", d, low=0.0)
                 for k, d in (("vdot", 1e-6), ("tau", 0.0), ("force", 1e-6)))
@@ -233,7 +266,8 @@ def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controlle
                         regularization=reg)
     solver = ProxQpSolver(
         eps_abs=_number(qcfg, "eps_abs", "qp", 1e-6, low=0.0, low_open=True),
-        max_iter=int(_number(qcfg, "max_iter", "qp", 200, low=1)),
+        max_iter=int(_number(qcfg, "max_iter", "qp", 20, low=1)),
+        max_iter_in=int(_number(qcfg, "max_iter_in", "qp", 10, low=1)),
     )
     guard, gate = build_safety(robot, cfg, dt)
     return Controller(robot, estimator, builder, solver, integration=integration, guard=guard,

@@ -14,13 +14,16 @@ class Bound:
     Args:
         values: initial bound of each row, shape (m,) or a scalar for one row.
         name: constraint name, for error messages.
+        limits: (low, high) a bound set at run time must lie in, in the geometry's unit
+            (a bound of 1e6 is a mistake, and an unsolvable QP).
     """
 
-    def __init__(self, values, name: str = "bound"):
+    def __init__(self, values, name: str = "bound", limits=(-np.inf, np.inf)):
         values = np.atleast_1d(np.asarray(values, dtype=float)).copy()
         if values.ndim != 1 or values.size == 0 or not np.all(np.isfinite(values)):
             raise ConstraintDefinitionError(name, f"bound must be finite numbers, got {values}")
         self.name = name
+        self.limits = (float(limits[0]), float(limits[1]))
         self._start = values
         self._target = values.copy()
         self._rate = np.zeros_like(values)
@@ -38,6 +41,11 @@ class Bound:
             raise ConstraintDefinitionError(
                 self.name, f"bound {value} and rate {rate} must be finite, rate >= 0"
             )
+        low, high = self.limits
+        if not low <= value <= high:
+            raise ConstraintDefinitionError(
+                self.name, f"bound {value} outside the sane range [{low:g}, {high:g}] of this "
+                "geometry")
         if row != -1 and not 0 <= row < self.size:
             raise ConstraintDefinitionError(
                 self.name, f"row {row} out of range [0, {self.size - 1}] (or -1 for all)"

@@ -18,6 +18,9 @@ from controller_pkg.robot_model import RobotModel
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 
+#: Range of a bound set at run time [the geometry's unit].
+BOUND_LIMITS = (-10.0, 10.0)
+
 
 class CartesianBox(ConstraintGeometry):
     r"""Keep a frame's origin between ``lower`` and ``upper`` along the chosen world axes.
@@ -61,7 +64,7 @@ class CartesianBox(ConstraintGeometry):
             self.frame_id = robot.frame_id(frame)
         except FrameNotFound as exc:
             raise ConstraintDefinitionError(f"{name}.frame", str(exc)) from None
-        super().__init__(name, Bound(np.concatenate([lo, hi]), name))
+        super().__init__(name, Bound(np.concatenate([lo, hi]), name, BOUND_LIMITS))
         self.frame = frame
         ax = np.array([_AXES[a] for a in axes])
         self._ax = np.concatenate([ax, ax])

@@ -53,6 +53,9 @@ def make_pairs(
             raise ConstraintDefinitionError(f"{name}.pairs[{k}]", str(exc)) from None
     return out
 
+#: Range of a bound set at run time [the geometry's unit].
+BOUND_LIMITS = (-0.5, 5.0)
+
 
 class CollisionDistance(ConstraintGeometry):
     r"""Keep the distance of each body pair above delta_min (one row per pair).
@@ -92,7 +95,7 @@ class CollisionDistance(ConstraintGeometry):
         dmin = np.broadcast_to(np.asarray(delta_min, dtype=float), (m,)).copy()
         if not np.all(np.isfinite(dmin)):
             raise ConstraintDefinitionError(f"{name}.delta_min", f"must be finite, got {dmin}")
-        super().__init__(name, Bound(dmin, name))
+        super().__init__(name, Bound(dmin, name, BOUND_LIMITS))
         self._names = tuple(f"{p.body1.name}/{p.body2.name}" for p in self.pairs)
         self.last_distances = []
 

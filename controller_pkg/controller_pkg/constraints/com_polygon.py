@@ -15,6 +15,9 @@ from controller_pkg.errors import ConstraintDefinitionError
 from controller_pkg.kinematics import KinematicsState
 from controller_pkg.robot_model import RobotModel
 
+#: Range of a bound set at run time [the geometry's unit].
+BOUND_LIMITS = (-1.0, 1.0)
+
 
 class ComPolygon(ConstraintGeometry):
     r"""Keep the CoM's ground projection inside a convex polygon, one row per edge.
@@ -65,7 +68,7 @@ class ComPolygon(ConstraintGeometry):
         # the margin must leave a non-empty polygon: the centroid must stay inside
         if np.any(N @ V.mean(axis=0) - offsets <= 0.0):
             raise ConstraintDefinitionError(f"{name}.margin", f"{margin} empties the polygon")
-        super().__init__(name, Bound(offsets, name))
+        super().__init__(name, Bound(offsets, name, BOUND_LIMITS))
         self.vertices = V
         self.normals = N
         self._names = tuple(f"edge{k}" for k in range(len(V)))

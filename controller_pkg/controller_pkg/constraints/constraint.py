@@ -81,3 +81,6 @@ class ConstraintGeometry(ABC):
     @abstractmethod
     def evaluate(self, robot: RobotModel, kin: KinematicsState, t: float) -> ConstraintRows:
         """Evaluate the geometry at the state held by ``kin`` and time ``t`` in [s]."""
+
+    def reset(self, robot: RobotModel, kin: KinematicsState) -> None:  # noqa: B027
+        """Called when the controller (re)starts, at its first state; most have nothing to do."""

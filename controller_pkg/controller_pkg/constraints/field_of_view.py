@@ -26,6 +26,9 @@ from controller_pkg.robot_model import RobotModel
 #: Smallest sin(theta) used in divisions: the angle is not differentiable on the axis itself.
 SIN_FLOOR = 1e-6
 
+#: Range of a bound set at run time [the geometry's unit].
+BOUND_LIMITS = (0.0, np.pi)
+
 
 class FieldOfView(ConstraintGeometry):
     r"""Keep the angle between a camera axis and the direction to a target below a half-angle.
@@ -67,7 +70,7 @@ class FieldOfView(ConstraintGeometry):
         axis = as_vector(axis, f"{name}.axis", 3, allow_scalar=False)
         if np.linalg.norm(axis) < 1e-9:
             raise ConstraintDefinitionError(f"{name}.axis", "must be a non-zero vector")
-        super().__init__(name, Bound(half_angle, name))
+        super().__init__(name, Bound(half_angle, name, BOUND_LIMITS))
         self.frame = frame
         self.axis = axis / np.linalg.norm(axis)
         self.target = as_vector(target, f"{name}.target", 3, allow_scalar=False)

@@ -20,6 +20,9 @@ from controller_pkg.errors import ConstraintDefinitionError
 from controller_pkg.kinematics import KinematicsState
 from controller_pkg.robot_model import RobotModel
 
+#: Range of a bound set at run time [the geometry's unit].
+BOUND_LIMITS = (-2 * np.pi, 2 * np.pi)
+
 
 class JointPositionBounds(ConstraintGeometry):
     r"""Keep joints inside [q_min + margin, q_max - margin].
@@ -71,7 +74,7 @@ class JointPositionBounds(ConstraintGeometry):
             raise ConstraintDefinitionError(
                 f"{name}.margin", f"empty range after the margin for joints {bad}"
             )
-        super().__init__(name, Bound(np.concatenate([lo, hi]), name))
+        super().__init__(name, Bound(np.concatenate([lo, hi]), name, BOUND_LIMITS))
         self.joints = tuple(joints)
         self._iq = 7 + np.concatenate([idx, idx])
         self._iv = 6 + np.concatenate([idx, idx])

@@ -21,6 +21,9 @@ from controller_pkg.errors import ConstraintDefinitionError
 from controller_pkg.kinematics import KinematicsState
 from controller_pkg.robot_model import RobotModel
 
+#: Range of a bound set at run time [the geometry's unit].
+BOUND_LIMITS = (-100.0, 100.0)
+
 
 class JointVelocityBounds(ConstraintGeometry):
     r"""Keep joint velocities inside [-v_max, v_max] (bounds may move independently).
@@ -57,7 +60,7 @@ class JointVelocityBounds(ConstraintGeometry):
         if not (np.isfinite(scale) and 0.0 < scale <= 1.0):
             raise ConstraintDefinitionError(f"{name}.scale", f"must be in (0, 1], got {scale}")
         vmax = vmax * scale
-        super().__init__(name, Bound(np.concatenate([-vmax, vmax]), name))
+        super().__init__(name, Bound(np.concatenate([-vmax, vmax]), name, BOUND_LIMITS))
         self.joints = tuple(joints)
         self._iv = 6 + np.concatenate([idx, idx])
         self._sign = np.concatenate([np.ones(n), -np.ones(n)])

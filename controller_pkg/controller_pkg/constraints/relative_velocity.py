@@ -22,6 +22,9 @@ from controller_pkg.errors import ConstraintDefinitionError
 from controller_pkg.kinematics import KinematicsState
 from controller_pkg.robot_model import RobotModel
 
+#: Range of a bound set at run time [the geometry's unit].
+BOUND_LIMITS = (-10.0, 10.0)
+
 
 class RelativeVelocity(ConstraintGeometry):
     r"""Bound the rate of change of the distance of body pairs: VELOCITY-kind rows.
@@ -73,7 +76,7 @@ class RelativeVelocity(ConstraintGeometry):
         b0 = np.concatenate(bounds)
         if not np.all(np.isfinite(b0)):
             raise ConstraintDefinitionError(f"{name}.min_rate", f"must be finite, got {b0}")
-        super().__init__(name, Bound(b0, name))
+        super().__init__(name, Bound(b0, name, BOUND_LIMITS))
         self._sign = np.concatenate(signs)
         self._reps = len(bounds)
         self._names = tuple(names)

@@ -76,6 +76,7 @@ class Anchor:
             R = world_pose.rotation
             self.world_yaw = math.atan2(R[1, 0], R[0, 0])
             self.p_world = world_pose.translation.copy()
+            self.R_world = R.copy()
 
 
 class KinematicInertialEstimator(StateEstimator):
@@ -106,6 +107,10 @@ class KinematicInertialEstimator(StateEstimator):
         base_velocity: "contact_jacobian", "gyro" (angular from the gyro, linear from the
             contacts) or "finite_difference".
         velocity_cutoff_hz: joint velocity low-pass cut-off in [Hz] (0: none).
+        imu_tilt_tolerance: largest angle in [rad] between the IMU's vertical and the one the
+            anchored feet give; an IMU sample beyond it is an outlier, counted, and the feet's
+            orientation is used instead (0: no check). Default 5 degrees: ankle compliance
+            and sole deflection stay well below it, a failing or bumped IMU does not.
         ground_height: height of the ground in [m].
         initial_base_xy: base position in the ground plane at start in [m], shape (2,).
     """
@@ -113,7 +118,8 @@ class KinematicInertialEstimator(StateEstimator):
     def __init__(self, robot: RobotModel, anchors: Sequence[Anchor], *,
                  yaw: str = "kinematics",
                  base_velocity: str = "contact_jacobian", velocity_cutoff_hz: float = 0.0,
-                 ground_height: float = 0.0, initial_base_xy=(0.0, 0.0)):
+                 ground_height: float = 0.0, initial_base_xy=(0.0, 0.0),
+                 imu_tilt_tolerance: float = 0.0873):
         if yaw not in YAW_SOURCES:
             raise ConfigurationError("estimator.yaw", f"one of {YAW_SOURCES}, got {yaw!r}")
         if base_velocity not in BASE_VELOCITY_SOURCES:
@@ -122,6 +128,13 @@ class KinematicInertialEstimator(StateEstimator):
             )
         if not anchors:
             raise ConfigurationError("estimator.anchors", "at least one anchor (foot) is needed")
+        if not (np.isfinite(imu_tilt_tolerance) and 0 <= imu_tilt_tolerance < math.pi):
+            raise ConfigurationError("estimator.imu_tilt_tolerance",
+                                     f"must be in [0, pi) [rad], got {imu_tilt_tolerance}")
+        self.imu_tilt_tolerance = float(imu_tilt_tolerance)
+        self._tilt_cos = math.cos(self.imu_tilt_tolerance)
+        #: IMU samples whose tilt the anchored feet contradicted (replaced), cumulative
+        self.imu_outliers = 0
         xy = np.asarray(initial_base_xy, dtype=float)
         if xy.shape != (2,) or not np.all(np.isfinite(xy)) or not np.isfinite(ground_height):
             raise ConfigurationError("estimator.initial_base_xy", "expected 2 finite values [m]")
@@ -203,6 +216,16 @@ class KinematicInertialEstimator(StateEstimator):
         R_b = _quat_matrix(x, y, z, w)
         anchored = [(a, ba) for a, ba in zip(active, base_anchor, strict=True)
                     if a.world is not None]
+        if self.imu_tilt_tolerance > 0 and anchored:
+            # the world vertical in base axes, by the anchored feet: R_ba^T R_wa^T e_z
+            z_kin = sum(R_ba.T @ a.R_world[2] for a, (_, R_ba, _) in anchored)
+            cos = float(R_b[2] @ z_kin) / float(np.linalg.norm(z_kin))
+            if cos < self._tilt_cos:
+                # the IMU tilts where the feet on the ground say it does not: use the feet
+                self.imu_outliers += 1
+                a, (_, R_ba, _) = anchored[0]
+                R_b = a.R_world @ R_ba.T
+                x, y, z, w = (float(c) for c in pin.Quaternion(R_b).coeffs())
         if self.yaw_source == "kinematics" and anchored:
             s_sum = c_sum = 0.0
             for a, (_, R_ba, _) in anchored:

@@ -23,18 +23,27 @@ class ProxQpSolver(QpSolver):
     from the previous result took about 3000 iterations (60 ms) a cycle on JVRC-1 where
     PrimalDualLDLT takes 1 to 9, with the same solution.
 
+    The iterations are capped (outer ``max_iter`` times inner ``max_iter_in``): on JVRC-1 a
+    warm-started cycle takes 1 to 10 iterations, while an infeasible problem (a bound of 1e6)
+    ran 291 248 of them, 11 s, under ProxSuite's defaults (200 x 1500); with 20 x 10 it fails in
+    about 12 ms and no feasible cycle of the benchmark hit the cap.
+
     Args:
         eps_abs: absolute tolerance on primal and dual residuals, > 0.
-        max_iter: iteration limit, >= 1.
+        max_iter: outer (proximal) iteration limit, >= 1.
+        max_iter_in: inner iteration limit per outer iteration, >= 1.
     """
 
-    def __init__(self, eps_abs: float = 1e-6, max_iter: int = 200):
+    def __init__(self, eps_abs: float = 1e-6, max_iter: int = 20, max_iter_in: int = 10):
         if not (np.isfinite(eps_abs) and eps_abs > 0):
             raise ConfigurationError("qp.eps_abs", f"must be > 0, got {eps_abs}")
         if int(max_iter) < 1:
             raise ConfigurationError("qp.max_iter", f"must be >= 1, got {max_iter}")
         self.eps_abs = float(eps_abs)
         self.max_iter = int(max_iter)
+        if int(max_iter_in) < 1:
+            raise ConfigurationError("qp.max_iter_in", f"must be >= 1, got {max_iter_in}")
+        self.max_iter_in = int(max_iter_in)
         self._qp = None
         self._shape = None
         #: number of (re)initialisations so far
@@ -52,6 +61,7 @@ class ProxQpSolver(QpSolver):
         qp.settings.eps_abs = self.eps_abs
         qp.settings.eps_rel = 0.0
         qp.settings.max_iter = self.max_iter
+        qp.settings.max_iter_in = self.max_iter_in
         qp.settings.verbose = False
         qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         qp.init(p.H, p.g, p.A, p.b, p.C, p.l, p.u)

@@ -136,6 +136,7 @@ class QpBuilder:
         for task in self.tasks:
             task.reset(self.robot, kin)
         for p in self.constraints:
+            p.geometry.reset(self.robot, kin)
             p.formulation.reset()
 
     def build(self, kin: KinematicsState, t: float) -> QpProblem:

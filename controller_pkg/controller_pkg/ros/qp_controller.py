@@ -499,18 +499,24 @@ class QpControllerNode(Node):
         Both publish during the discovery delay (a fraction of a second); the one that had run
         for fewer than SECOND_CONTROLLER_CYCLES cycles stops commanding and says so.
         """
-        others = [i for i in self.get_publishers_info_by_topic("/joint_commands")
-                  if (i.node_name, i.node_namespace) != (self.get_name(), self.get_namespace())]
+        infos = self.get_publishers_info_by_topic("/joint_commands")
+        # this node's own publisher is one of them (another controller may share its name)
+        others = infos[1:] if len(infos) > 1 else []
         if not others or self.refused:
             if others and self.refused:
                 self._warn(self.refused, "second_controller")
             return
-        names = ", ".join(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in others)
+        names = ", ".join(sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                                  for i in infos}))
         if self.cycles < SECOND_CONTROLLER_CYCLES:
-            self.refused = (f"another node publishes /joint_commands ({names}): this "
+            self.refused = (f"{len(infos)} publishers of /joint_commands ({names}): this "
                             "controller came second and does not command the robot")
             self.get_logger().error(self.refused)
-        self._warn(f"another node publishes /joint_commands ({names})", "second_controller")
+        self._warn(f"{len(infos)} publishers of /joint_commands ({names})",
+                   "second_controller")
+
+    def _imu_outliers(self) -> int:
+        return int(getattr(self.controller.estimator, "imu_outliers", 0))
 
     def publish_diagnostics(self):
         """Counters by kind on /diagnostics (diagnostic_msgs/DiagnosticArray)."""
@@ -523,6 +529,7 @@ class QpControllerNode(Node):
         values = {"cycles": self.cycles, "qp_failures": self.qp_failures,
                   "missed_deadlines": self.missed_deadlines, "rejected_inputs": self.rejected,
                   "measurement_outliers": ctl.gate.outlier_count,
+                  "imu_outliers": self._imu_outliers(),
                   "measurement_faults": ctl.gate.fault_count, "guard_cycles": self.guard_cycles,
                   "resets": self.resets, "imu_stale": self.imu_stale,
                   **{f"guard.{k}": v for k, v in ctl.guard.counts.items()},
@@ -554,7 +561,8 @@ class QpControllerNode(Node):
             qp_status=code, qp_status_text=text[:200], iterations=int(iterations),
             qp_failures=self.qp_failures, missed_deadlines=self.missed_deadlines,
             cycle_count=self.cycles, total_time_us=total * 1e6, mode=mode,
-            rejected_inputs=self.rejected, measurement_outliers=ctl.gate.outlier_count,
+            rejected_inputs=self.rejected,
+            measurement_outliers=ctl.gate.outlier_count + self._imu_outliers(),
             measurement_faults=ctl.gate.fault_count, guard_activations=self.guard_cycles,
             resets=self.resets, imu_stale=self.imu_stale,
         )

@@ -1,0 +1,72 @@
+"""Balance: the CoM inside the support polygon of the feet in contact (a ComPolygon of them)."""
+
+import numpy as np
+
+from controller_pkg.constraints.bound import Bound
+from controller_pkg.constraints.com_polygon import BOUND_LIMITS, ComPolygon
+from controller_pkg.errors import ConstraintDefinitionError
+from controller_pkg.kinematics import KinematicsState, make_kinematics
+from controller_pkg.robot_model import RobotModel
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Vertices of the convex hull of 2-D points, counter-clockwise (Andrew's monotone chain)."""
+    pts = sorted(set(map(tuple, np.round(points, 12))))
+
+    def half(seq):
+        out = []
+        for p in seq:
+            while len(out) >= 2 and (
+                (out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
+                - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 1e-12:
+                out.pop()
+            out.append(p)
+        return out
+
+    lower, upper = half(pts), half(reversed(pts))
+    return np.array(lower[:-1] + upper[:-1])
+
+
+class SupportPolygon(ComPolygon):
+    r"""The CoM's ground projection inside the convex hull of the sole corners, shrunk by a margin.
+
+    The hull is taken from the contacts' sole corners at the robot's reference configuration
+    when built, and again from the estimated state each time the controller (re)starts (the
+    feet in contact do not move while standing); the rows are those of :class:`ComPolygon`:
+
+    .. math:: h_k = n_k^T c_{xy} - (n_k^T v_k + \text{margin}) \geq 0
+
+    Args:
+        name: constraint name.
+        robot: the robot model.
+        contacts: the foot contacts (``joint_id``, ``joint_to_sole``, ``corners``).
+        margin: inward margin in [m], >= 0.
+    """
+
+    geometry_name = "support_polygon"
+
+    def __init__(self, name: str, robot: RobotModel, contacts, margin: float = 0.02):
+        if not contacts:
+            raise ConstraintDefinitionError(f"{name}.contacts", "balance needs foot contacts")
+        self.contacts = list(contacts)
+        self.margin = float(margin)
+        kin = make_kinematics(robot, robot.q_reference.copy(), np.zeros(robot.nv))
+        super().__init__(name, robot, self._hull(kin), margin)
+
+    def _hull(self, kin: KinematicsState) -> np.ndarray:
+        corners = []
+        for c in self.contacts:
+            sole = kin.data.oMi[c.joint_id] * c.joint_to_sole
+            corners.extend((sole.rotation @ p + sole.translation)[:2] for p in c.corners)
+        return convex_hull(np.array(corners))
+
+    def reset(self, robot: RobotModel, kin: KinematicsState) -> None:
+        """Take the polygon from the feet where the (re)started controller estimates them."""
+        del robot
+        V = self._hull(kin)
+        if V.shape != self.vertices.shape:
+            return  # another vertex count would change the QP's shape: keep the first polygon
+        E = np.roll(V, -1, axis=0) - V
+        N = np.column_stack([-E[:, 1], E[:, 0]]) / np.linalg.norm(E, axis=1)[:, None]
+        self.vertices, self.normals = V, N
+        self.bound = Bound(np.einsum("ij,ij->i", N, V) + self.margin, self.name, BOUND_LIMITS)

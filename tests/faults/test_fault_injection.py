@@ -1,0 +1,299 @@
+"""Fault injection on the closed loop (sim_bridge + qp_controller in one process).
+
+Each test injects one fault class into a standing robot under QP control and asserts from the
+simulator's ground truth and the commands on the wire:
+- no fall: base height within 5 cm of its start, base tilt below 10 degrees;
+- every command inside the joint limits, no faster than the velocity limits, no step larger
+  than v_max * dt;
+- the fault is visible in /controller/status (counters, mode) or /diagnostics.
+``make faults`` runs this suite alone and prints the table of classes and outcomes.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from closed_loop.harness import ROBOT, ClosedLoop
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
+from rosutil import spin_until
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from constraint_msgs.msg import BoundCommand, ControllerStatus
+from controller_pkg.ros.qp_controller import QpControllerNode
+
+LIM = ROBOT.limits
+DT = 0.005
+OUTCOMES = []  # (class, case, outcome) for the table printed at the end
+ELBOW = {"constraints": {"elbow": {"type": "joint_position", "joints": ["R_ELBOW_P"],
+                                   "formulation": {"type": "adaptive_gains", "h_d": 0.1}}}}
+
+
+class Wire:
+    """Every /joint_commands message and /diagnostics array, as received."""
+
+    def __init__(self, loop):
+        self.commands, self.diagnostics = [], []
+        node = loop.truth
+        node.create_subscription(JointState, "/joint_commands", self.commands.append, 1000)
+        node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 10)
+
+    def check_commands(self, allow_restart_at=()):
+        """Invariants of the commands (names in model order); returns the largest step [rad]."""
+        order = None
+        prev, worst = None, 0.0
+        for msg in self.commands:
+            if order is None:
+                order = [list(msg.name).index(n) for n in ROBOT.joint_names]
+            q = np.asarray(msg.position)[order]
+            qd = np.asarray(msg.velocity)[order] if len(msg.velocity) else np.zeros_like(q)
+            assert np.all(np.isfinite(q)) and np.all(np.isfinite(qd))
+            assert np.all(q >= LIM.q_min - 1e-9) and np.all(q <= LIM.q_max + 1e-9)
+            assert np.all(np.abs(qd) <= LIM.v_max + 1e-9)
+            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            if prev is not None and t > prev[0] and not any(
+                    prev[0] < r <= t for r in allow_restart_at):
+                step = np.abs(q - prev[1]) / (LIM.v_max * DT)
+                worst = max(worst, float(step.max()))
+            prev = (t, q)
+        assert worst <= 1.0 + 1e-6, f"a command stepped {worst:.2f}x v_max dt"
+        return worst
+
+
+def start(ros_context, executor, **kw):
+    loop = ClosedLoop(ros_context, executor, **kw)
+    wire = Wire(loop)
+    assert loop.run_for(0.3)
+    return loop, wire
+
+
+def upright(loop):
+    """(base drop [m], max tilt [deg]) over the run so far, from ground truth."""
+    z = np.array([b.pose.pose.position.z for b in loop.truth.base])
+    tilt = []
+    for b in loop.truth.base:
+        o = b.pose.pose.orientation
+        # angle of the base z axis from the vertical: cos = 1 - 2 (x^2 + y^2)
+        tilt.append(math.degrees(math.acos(max(-1.0, min(1.0, 1 - 2 * (o.x**2 + o.y**2))))))
+    return float(z[0] - z.min()), float(max(tilt))
+
+
+def assert_up(loop, fault_class, case, extra=""):
+    drop, tilt = upright(loop)
+    OUTCOMES.append((fault_class, case, f"drop {1e3 * drop:.1f} mm, tilt {tilt:.1f} deg"
+                     + (f", {extra}" if extra else "")))
+    print(f"{fault_class} / {case}: base drop {1e3 * drop:.1f} mm, tilt {tilt:.1f} deg {extra}")
+    assert drop < 0.05 and tilt < 10.0
+
+
+def status(loop) -> ControllerStatus:
+    return loop.truth.status[-1]
+
+
+def inject_joints(loop, fault):
+    """Wrap the simulator's encoder reading: ``fault(step, q)`` returns the published q."""
+    sim = loop.sim.sim
+    read = sim.read_joints
+
+    def faulty(*args, **kw):
+        reading = read(*args, **kw)
+        q = fault(loop.sim.steps, np.array(reading.position, dtype=float))
+        return type(reading)(position=q, velocity=reading.velocity)
+
+    sim.read_joints = faulty
+
+
+@pytest.mark.parametrize("joint", ["R_KNEE", "WAIST_P", "L_SHOULDER_P"])
+@pytest.mark.parametrize("spike", [0.02, 0.2, 1.0])
+def test_encoder_spike(ros_context, executor, joint, spike):
+    loop, wire = start(ros_context, executor)
+    j = loop.sim.joint_names.index(joint)
+    at = loop.sim.steps + 20
+
+    def fault(step, q):
+        if step == at:
+            q[j] += spike
+        return q
+
+    inject_joints(loop, fault)
+    assert loop.run_for(1.5)
+    s = status(loop)
+    assert s.measurement_outliers >= 1
+    wire.check_commands()
+    assert_up(loop, "encoder spike", f"{joint} +{spike} rad",
+              f"{s.measurement_outliers} outliers replaced")
+
+
+def test_encoder_nan_samples_are_rejected_and_held(ros_context, executor):
+    loop, wire = start(ros_context, executor)
+    at = loop.sim.steps + 10
+
+    def fault(step, q):
+        if at <= step < at + 5:
+            q[3] = np.nan
+        return q
+
+    inject_joints(loop, fault)
+    assert loop.run_for(1.0)
+    s = status(loop)
+    assert s.rejected_inputs >= 5 and s.qp_status == ControllerStatus.QP_SOLVED
+    wire.check_commands()
+    assert_up(loop, "encoder NaN", "5 samples", f"{s.rejected_inputs} rejected")
+
+
+@pytest.mark.parametrize("degrees", [10.0, 20.0])
+def test_imu_reports_a_tilt_that_is_not_there(ros_context, executor, degrees):
+    loop, wire = start(ros_context, executor)
+    sim = loop.sim.sim
+    read = sim.read_imu
+    t0 = loop.sim.steps + 10
+    half = math.radians(degrees) / 2
+
+    def faulty():
+        r = read()
+        if t0 <= loop.sim.steps < t0 + 200:  # 1 s
+            x, y, z, w = r.orientation_xyzw
+            # rotate by `degrees` about the world x axis: q_fault = q_x * q
+            c, s_ = math.cos(half), math.sin(half)
+            q = np.array([c * x + s_ * w, c * y - s_ * z, c * z + s_ * y, c * w - s_ * x])
+            return type(r)(orientation_xyzw=q, angular_velocity=r.angular_velocity,
+                           linear_acceleration=r.linear_acceleration)
+        return r
+
+    sim.read_imu = faulty
+    assert loop.run_for(2.0)
+    s = status(loop)
+    assert s.measurement_outliers >= 150
+    wire.check_commands()
+    assert_up(loop, "IMU tilt", f"{degrees:.0f} deg for 1 s",
+              f"{s.measurement_outliers} outliers")
+
+
+def test_joint_states_stamped_far_in_the_future_do_not_lock_the_controller(ros_context,
+                                                                           executor):
+    loop, wire = start(ros_context, executor)
+    pub = loop.truth.create_publisher(JointState, "/joint_states", 10)
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=5.0)
+    msg = JointState(name=list(loop.sim.joint_names),
+                     position=[0.0] * len(loop.sim.joint_names))
+    msg.header.stamp.sec = 1000 + int(loop.sim.sim.time)
+    pub.publish(msg)
+    cycles = status(loop).cycle_count
+    assert loop.run_for(1.0)
+    s = status(loop)
+    assert s.cycle_count >= cycles + 150 and s.rejected_inputs >= 1
+    wire.check_commands()
+    assert_up(loop, "stamps", "one state 1000 s ahead", "rejected, control continued")
+
+
+def test_sim_reset_with_the_arm_moved_reinitialises_without_a_jump(ros_context, executor):
+    loop, wire = start(ros_context, executor)
+    pub = loop.truth.create_publisher(JointState, "/controller/targets/posture", 10)
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=5.0)
+    pub.publish(JointState(name=["L_SHOULDER_P", "L_ELBOW_P"], position=[-0.8, -1.2]))
+    assert loop.run_for(1.5)
+    moved = loop.truth.joint("L_SHOULDER_P")
+    client = loop.truth.create_client(Trigger, "/sim/reset")
+    assert spin_until(executor, client.service_is_ready, timeout=5.0)
+    t_reset = loop.sim.sim.time
+    future = client.call_async(Trigger.Request())
+    assert spin_until(executor, future.done, timeout=5.0) and future.result().success
+    assert loop.run_for(1.0)
+    s = status(loop)
+    assert s.resets >= 1 and abs(moved - (-0.8)) < 0.2
+    # after the reset the clock restarts: the first command answers the new state, near it
+    first = next(m for m in wire.commands
+                 if m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec <= 1.0 + 1e-9
+                 and wire.commands.index(m) > 10)
+    order = [list(first.name).index(n) for n in ROBOT.joint_names]
+    q_first = np.asarray(first.position)[order]
+    assert np.abs(q_first - ROBOT.q_reference[7:]).max() < 0.6
+    wire.check_commands(allow_restart_at=(1.0,))
+    assert_up(loop, "sim reset", "arm moved, /sim/reset", f"{s.resets} re-initialisation")
+    assert t_reset > 1.0
+
+
+def test_a_second_controller_refuses_to_command(ros_context, executor):
+    loop, wire = start(ros_context, executor)
+    assert loop.run_for(2.1)  # the first has run for more than SECOND_CONTROLLER_CYCLES
+    second = QpControllerNode(context=ros_context)
+    executor.add_node(second)
+    assert spin_until(executor, lambda: bool(second.refused), timeout=5.0)
+    answered = second.last_answer  # it may have answered during discovery, never after
+    assert loop.run_for(1.0)
+    assert not loop.controller.refused
+    assert second.last_answer is answered
+    wire.check_commands()
+    assert_up(loop, "two controllers", "second started after 2 s", "the second refused")
+    executor.remove_node(second)
+    second.destroy_node()
+
+
+@pytest.mark.parametrize("target", [{"L_KNEE": 50.0}, {"R_SHOULDER_P": -9.0}])
+def test_posture_target_far_outside_the_limits_is_rejected(ros_context, executor, target):
+    loop, wire = start(ros_context, executor)
+    pub = loop.truth.create_publisher(JointState, "/controller/targets/posture", 10)
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=5.0)
+    pub.publish(JointState(name=list(target), position=list(target.values())))
+    assert loop.run_for(1.0)
+    s = status(loop)
+    assert s.rejected_inputs >= 1
+    assert "outside its limits" in loop.controller.last_error
+    wire.check_commands()
+    assert_up(loop, "set-points", f"posture {target}", "rejected")
+
+
+@pytest.mark.parametrize("bound", [1e6, -1e6, 100.0])
+def test_absurd_bounds_are_rejected(ros_context, executor, bound):
+    loop, wire = start(ros_context, executor, controller_params=ELBOW)
+    pub = loop.truth.create_publisher(BoundCommand, "/controller/bounds", 10)
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=5.0)
+    pub.publish(BoundCommand(constraint_name="elbow", row=0, bound=bound))
+    assert loop.run_for(0.5)
+    assert status(loop).rejected_inputs >= 1
+    assert "sane range" in loop.controller.last_error
+    wire.check_commands()
+    assert_up(loop, "bounds", f"{bound:g} rad", "rejected")
+
+
+def test_meeting_bound_rows_keep_cycles_short(ros_context, executor):
+    loop, wire = start(ros_context, executor, controller_params=ELBOW)
+    pub = loop.truth.create_publisher(BoundCommand, "/controller/bounds", 10)
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=5.0)
+    q = loop.truth.joint("R_ELBOW_P")
+    for row, b in ((0, q + 0.3), (1, q - 0.3)):  # lower above upper, both beyond the joint
+        pub.publish(BoundCommand(constraint_name="elbow", row=row, bound=b))
+    n0 = len(loop.truth.status)
+    assert loop.run_for(1.0)
+    times = [m.total_time_us for m in loop.truth.status[n0:]]
+    worst = max(times) * 1e-3
+    s = status(loop)
+    wire.check_commands()
+    assert_up(loop, "bounds", "lower and upper rows crossed", f"worst cycle {worst:.1f} ms, "
+              f"{s.qp_failures} QP failures held")
+    assert worst < 1e3 * DT
+
+
+@pytest.mark.xfail(strict=True, reason="open: a hand target 1.2 m away still topples the "
+                   "robot, with or without the support-polygon constraint (QP max-iter and "
+                   "infeasible cycles, then a fall); needs the always-solvable relaxation of "
+                   "issue 11 and the cause found")
+def test_hand_target_far_away_keeps_the_robot_up(ros_context, executor):
+    loop, wire = start(ros_context, executor, controller_params={"balance": {"enabled": True}})
+    pub = loop.truth.create_publisher(PointStamped, "/controller/targets/right_hand", 10)
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=5.0)
+    msg = PointStamped()
+    msg.header.frame_id = "world"
+    msg.point.x, msg.point.y, msg.point.z = 1.2, -0.2, 0.8
+    pub.publish(msg)
+    assert loop.run_for(3.0)
+    wire.check_commands()
+    assert_up(loop, "set-points", "hand target 1.2 m away")
+
+
+def test_zz_print_outcome_table():
+    """The table of fault classes and outcomes (runs last in this file)."""
+    print("\n| fault class | case | outcome |\n|---|---|---|")
+    for row in OUTCOMES:
+        print("| " + " | ".join(row) + " |")
