@@ -1,6 +1,6 @@
 # The project's commands. Every target runs inside ros_ws/env.sh (venv, colcon install,
 # loopback DDS, a fresh ROS_DOMAIN_ID per run).
-.PHONY: setup test demo lint bench check-loopback clean
+.PHONY: setup test demo lint bench bench-peers faults check-loopback clean
 
 setup:
 	@bash scripts/setup.sh
@@ -16,6 +16,17 @@ lint: setup
 
 bench: setup
 	@bash scripts/run_benchmarks.sh
+
+# Our step against PlaCo's DynamicsSolver on one matched problem; installs PlaCo into .venv-peers/
+# (requirements/peers.txt) first.
+bench-peers: setup
+	@bash -c 'source ros_ws/env.sh && python tests/bench/bench_peers.py --install'
+
+# The fault-injection suite alone (also part of make test); prints the table of fault classes
+# and outcomes.
+faults: setup
+	@bash -c 'set -o pipefail; unset ROS_DOMAIN_ID; source ros_ws/env.sh && python -m pytest \
+	  tests/faults -q -s -p no:cacheprovider 2>&1 | grep -E "^\||passed|failed|error"'
 
 # Developer check (needs tcpdump, not in CI): no packet of a two-process exchange leaves loopback.
 check-loopback: setup

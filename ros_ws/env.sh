@@ -24,6 +24,9 @@ VIRTUAL_ENV_DISABLE_PROMPT=1 source "$_ag_root/.venv/bin/activate"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export FASTDDS_DEFAULT_PROFILES_FILE="${FASTDDS_DEFAULT_PROFILES_FILE:-$_ag_ws/fastdds_loopback.xml}"
+# Fast DDS 2.14 (ROS 2 Jazzy's) reads only the FASTRTPS_ name; the FASTDDS_ one is Fast DDS 3's.
+# Without it the profile is silently ignored (built-in transports on every interface).
+export FASTRTPS_DEFAULT_PROFILES_FILE="$FASTDDS_DEFAULT_PROFILES_FILE"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$((RANDOM % 100 + 1))}"
 # Logs of nodes started by hand or by tests stay inside the workspace.
 export ROS_LOG_DIR="${ROS_LOG_DIR:-$_ag_ws/log/ros}"

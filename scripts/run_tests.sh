@@ -7,7 +7,7 @@ cd "$ROOT"
 unset ROS_DOMAIN_ID
 export ROS_DOMAIN_ID="$(python3 -c 'import random; print(random.randint(1, 100))')"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-unset FASTDDS_DEFAULT_PROFILES_FILE
+unset FASTDDS_DEFAULT_PROFILES_FILE FASTRTPS_DEFAULT_PROFILES_FILE
 set +u
 # shellcheck disable=SC1091
 source ros_ws/env.sh

@@ -15,6 +15,9 @@ ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 PROFILE = ROOT / "ros_ws" / "fastdds_loopback.xml"
 os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", str(PROFILE))
+# what Fast DDS 2.14 reads (see ros_ws/env.sh)
+os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
+                      os.environ["FASTDDS_DEFAULT_PROFILES_FILE"])
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(1, 100)))
 os.environ.setdefault("MPLBACKEND", "Agg")
