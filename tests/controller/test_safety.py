@@ -99,3 +99,19 @@ def test_gate_accepts_smooth_motion_and_declares_a_persistent_jump_a_fault():
             np.testing.assert_array_equal(out.q, q)  # taken as measured from then on
     assert faults.index(True) == 4 and sum(faults) == 1
     assert gate.fault_count == 1
+
+
+def test_stamp_monitor_repeats_restarts_and_rejects_stray_future_stamps():
+    from controller_pkg.safety.stamp_monitor import StampMonitor
+    from controller_pkg.safety.stamp_monitor import StampVerdict as V
+
+    ms = 1_000_000
+    mon = StampMonitor(jump=1000 * ms, run=3)
+    assert [mon.classify(t * 5 * ms) for t in (200, 201, 201)] == [V.NEW, V.NEW, V.REPEAT]
+    assert mon.classify(10**6 * ms) == V.REJECT  # one stray state 1000 s ahead
+    assert mon.classify(202 * 5 * ms) == V.NEW  # ... does not lock out the normal ones
+    assert mon.classify(100 * 5 * ms) == V.RESTART  # the clock went back
+    assert mon.classify(101 * 5 * ms) == V.NEW
+    far = [10**6 * ms + k * 5 * ms for k in range(3)]
+    assert [mon.classify(t) for t in far] == [V.REJECT, V.REJECT, V.RESTART]
+    assert mon.last == far[-1]

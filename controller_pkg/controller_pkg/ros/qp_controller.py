@@ -42,6 +42,7 @@ from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.joint_state_serializer import JointStateSerializer
 from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
 from controller_pkg.safety.fault_log import FaultLog
+from controller_pkg.safety.stamp_monitor import StampMonitor, StampVerdict
 from controller_pkg.schedule import EventSchedule
 
 #: Controller configuration used when the params file has no ``tasks``: stand and hold both
@@ -60,10 +61,6 @@ NODE_PARAMETERS = ("robot.urdf_path", "robot.package_dirs", "robot.locked_joints
 #: Kinds of FaultLog event that are rejected inputs (the others are faults and holds).
 REJECTION_KINDS = ("input", "imu", "target", "bound", "joint_states", "stamp")
 
-#: A joint state stamped this much after the last one is not adopted at once [ns].
-STAMP_JUMP_NS = 1_000_000_000
-#: Consecutive, regularly spaced states after such a jump that make it a new clock.
-FUTURE_RUN = 20
 
 #: Period of the check for another publisher of /joint_commands [s].
 PEER_CHECK_PERIOD = 0.25
@@ -104,8 +101,7 @@ class QpControllerNode(Node):
         self.resets = 0
         self.guard_cycles = 0
         self._faults_seen = 0
-        self._future: list = []  # consecutive states stamped far ahead (see _future_stamp)
-        self._jump_ns = STAMP_JUMP_NS
+        self.stamps = StampMonitor()
         self.t = 0.0
         self.t_ns = 0
         self.cycles = 0
@@ -378,18 +374,20 @@ class QpControllerNode(Node):
     def on_joint_states(self, msg: JointState):
         """Answer this state (same stamp): now, or once the IMU sample of its time arrives."""
         key = _key(msg)
-        if key == self.last_stamp:
+        previous = self.last_stamp
+        verdict = self.stamps.classify(_ns(key))
+        if verdict is StampVerdict.REPEAT:
             # The same state again (a lockstep sim re-publishes until answered): same answer.
             if self.last_answer is not None:
                 self.pub_cmd.publish(self.last_answer)
             return
-        if self.last_stamp is not None and key < self.last_stamp:
-            self._restart(key)
-        elif self.last_stamp is not None and _ns(key) - _ns(self.last_stamp) > self._jump_ns:
-            if not self._future_stamp(key):
-                return
-        else:
-            self._future.clear()
+        if verdict is StampVerdict.REJECT:
+            self._warn(f"joint_states rejected: stamp {_ns(key) * 1e-9:.3f} s is more than "
+                       f"{self.stamps.jump * 1e-9:g} s after the last state "
+                       f"({self.stamps.last * 1e-9:.3f} s)", "stamp")
+            return
+        if verdict is StampVerdict.RESTART:
+            self._restart(previous, key)
         if self.pending is not None:
             # a newer state came before the IMU sample of the pending one: run that one now
             pending, self.pending = self.pending, None
@@ -400,35 +398,17 @@ class QpControllerNode(Node):
             return
         self._cycle(msg)
 
-    def _restart(self, key):
+    def _restart(self, previous, key):
         """The clock went back (a simulator reset or restart): start again on this state."""
         self.resets += 1
-        self._warn(f"clock went back from {_ns(self.last_stamp) * 1e-9:.3f} s to "
-                   f"{_ns(key) * 1e-9:.3f} s: re-initialising the controller on the new state "
-                   f"({len(self.schedule)} scheduled inputs dropped)", "reset")
+        before = "?" if previous is None else f"{_ns(previous) * 1e-9:.3f} s"
+        self._warn(f"clock went from {before} to {_ns(key) * 1e-9:.3f} s: re-initialising "
+                   f"the controller on the new state ({len(self.schedule)} scheduled inputs "
+                   "dropped)", "reset")
         self.controller.reset()
         self.schedule.clear()
         self.pending, self.imu, self.imu_stamp = None, None, None
-        self.last_stamp, self.last_answer, self._future = None, None, []
-
-    def _future_stamp(self, key) -> bool:
-        """A stamp far ahead of the last: rejected, unless the clock really jumped.
-
-        The clock is taken to have jumped when ``FUTURE_RUN`` such states in a row follow each
-        other normally; the controller then re-initialises on the new clock.
-        """
-        run = self._future
-        if run and 0 < _ns(key) - _ns(run[-1]) <= self._jump_ns:
-            run.append(key)
-        else:
-            run[:] = [key]
-        if len(run) < FUTURE_RUN:
-            self._warn(f"joint_states rejected: stamp {_ns(key) * 1e-9:.3f} s is more than "
-                       f"{self._jump_ns * 1e-9:g} s after the last state "
-                       f"({_ns(self.last_stamp) * 1e-9:.3f} s)", "stamp")
-            return False
-        self._restart(key)
-        return True
+        self.last_stamp, self.last_answer = None, None
 
     def _cycle(self, msg: JointState):
         """One control cycle, answering this state (same stamp)."""
@@ -460,7 +440,7 @@ class QpControllerNode(Node):
             self.controller.hold()
             self._warn(f"control cycle {self.cycles} failed, holding the last command: {exc}",
                        "qp_failure")
-            self._publish_hold(stamp, str(exc))
+            self._publish_hold(stamp, str(exc), time.perf_counter() - t_start)
             return
         c = result.command
         self._answer(self._command_bytes.serialize(stamp.sec, stamp.nanosec, c.q, c.qd, c.tau))
@@ -542,7 +522,7 @@ class QpControllerNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(msg)
 
-    def _publish_hold(self, stamp, reason: str):
+    def _publish_hold(self, stamp, reason: str, elapsed: float = 0.0):
         """Answer the state with the last valid command (or the measured posture)."""
         last = self.controller.last_command
         if last is not None:
@@ -552,7 +532,10 @@ class QpControllerNode(Node):
             q = self.last_q_measured
             self._answer(self._hold_bytes.serialize(stamp.sec, stamp.nanosec, q, 0.0 * q))
         code = ControllerStatus.QP_NOT_RUN if "waiting" in reason else ControllerStatus.QP_ERROR
-        self._publish_status(stamp, code, reason, 0, None, 0.0)
+        total = elapsed
+        if total > self.dt:
+            self.missed_deadlines += 1
+        self._publish_status(stamp, code, reason, 0, None, total)
 
     def _publish_status(self, stamp, code, text, iterations, times, total,
                         mode=ControllerStatus.MODE_HOLD):
