@@ -1,19 +1,24 @@
 """Benchmark: the closed loop over DDS, sim_bridge and qp_controller as separate processes.
 
 Prints the lockstep real-time factor (sim seconds per wall second) and the state-to-command
-latency seen by an observer process (time from receiving state k to receiving the command that
-answers it), median and p99. Targets: real-time factor >= 3, latency p99 <= 2 ms.
+latency, median and p99: with ``--recorder`` from the bag (publish time of the command answering
+state k minus publish time of state k, both stamped by DDS at the writers: no observer in the
+path), otherwise as seen by a light observer process (raw subscriptions, stamps read from the
+bytes). Targets (issue 10): real-time factor >= 5 (2 processes), >= 3 with the recorder;
+latency p99 <= 1 ms.
 
-    python tests/bench/bench_closed_loop.py [--seconds 10] [--runs 3]
+    python tests/bench/bench_closed_loop.py [--seconds 10] [--runs 3] [--recorder]
 """
 
 import argparse
 import os
 import shutil
 import signal
+import struct
 import subprocess
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -26,42 +31,62 @@ from sensor_msgs.msg import JointState
 
 
 class Observer(Node):
-    """Receive times of states and commands by stamp, and the sim clock."""
+    """Receive times of states and commands by stamp, and the sim clock (raw, no decoding)."""
 
-    def __init__(self):
+    def __init__(self, latency: bool = True):
         super().__init__("bench_observer")
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         self.state_t, self.cmd_t = {}, {}
         self.sim_time = 0.0
-        self.create_subscription(JointState, "/joint_states", self.on_state, qos)
-        self.create_subscription(JointState, "/joint_commands", self.on_cmd, qos)
-        self.create_subscription(Clock, "/clock", self.on_clock, qos)
+        if latency:
+            self.create_subscription(JointState, "/joint_states", self.on_state, qos, raw=True)
+            self.create_subscription(JointState, "/joint_commands", self.on_cmd, qos, raw=True)
+        self.create_subscription(Clock, "/clock", self.on_clock, qos, raw=True)
 
-    @staticmethod
-    def key(msg):
-        return (msg.header.stamp.sec, msg.header.stamp.nanosec)
+    def on_state(self, data: bytes):
+        self.state_t.setdefault(data[4:12], time.perf_counter())
 
-    def on_state(self, msg):
-        self.state_t.setdefault(self.key(msg), time.perf_counter())
+    def on_cmd(self, data: bytes):
+        self.cmd_t.setdefault(data[4:12], time.perf_counter())
 
-    def on_cmd(self, msg):
-        self.cmd_t.setdefault(self.key(msg), time.perf_counter())
-
-    def on_clock(self, msg):
-        self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
+    def on_clock(self, data: bytes):
+        sec, nanosec = struct.unpack_from("<iI", data, 4)
+        self.sim_time = sec + 1e-9 * nanosec
 
 
-def run_once(seconds: float, folder: str) -> dict:
+def bag_latency(bag: str) -> np.ndarray:
+    """Command publish time minus state publish time [s], per answered state, from a bag."""
+    from controller_pkg.recording import BagReader
+
+    state, cmd = {}, {}
+    for m in BagReader(Path(bag)).messages(["/joint_states", "/joint_commands"]):
+        (state if m.topic == "/joint_states" else cmd).setdefault(m.data[4:12],
+                                                                  m.publish_time_ns)
+    return np.array([1e-9 * (cmd[k] - t) for k, t in state.items() if k in cmd])
+
+
+def run_once(seconds: float, folder: str, recorder: bool = False) -> dict:
     params = os.path.join(folder, "sim.yaml")
     with open(params, "w") as f:
         yaml.safe_dump({"sim_bridge": {"ros__parameters": {"mode": "lockstep"}}}, f)
-    procs = [
+    bag = os.path.join(folder, f"bag_{time.monotonic_ns()}")
+    procs = []
+    if recorder:
+        rec = os.path.join(folder, "rec.yaml")
+        with open(rec, "w") as f:
+            yaml.safe_dump({"mcap_recorder": {"ros__parameters": {
+                "output": bag, "stats_period": 0.0,
+                "expected_topics": ["/joint_commands:sensor_msgs/msg/JointState"]}}}, f)
+        procs.append(subprocess.Popen(
+            [shutil.which("mcap_recorder"), "--ros-args", "--params-file", rec],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+    procs += [
         subprocess.Popen([shutil.which("sim_bridge"), "--ros-args", "--params-file", params],
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
         subprocess.Popen([shutil.which("qp_controller")],
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
     ]
-    node = Observer()
+    node = Observer(latency=not recorder)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     try:
@@ -82,7 +107,10 @@ def run_once(seconds: float, folder: str) -> dict:
                 p.kill()
         ex.remove_node(node)
         node.destroy_node()
-    lat = np.array([node.cmd_t[k] - t for k, t in node.state_t.items() if k in node.cmd_t])
+    if recorder:
+        lat = bag_latency(bag)
+    else:
+        lat = np.array([node.cmd_t[k] - t for k, t in node.state_t.items() if k in node.cmd_t])
     return {"rtf": sim / wall, "latency": lat}
 
 
@@ -90,12 +118,14 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--seconds", type=float, default=10.0, help="sim seconds per run")
     parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--recorder", action="store_true",
+                        help="also run mcap_recorder; latency from the bag's publish times")
     args = parser.parse_args()
     rclpy.init()
     rtfs, lats = [], []
     with tempfile.TemporaryDirectory() as folder:
         for i in range(args.runs):
-            r = run_once(args.seconds, folder)
+            r = run_once(args.seconds, folder, args.recorder)
             rtfs.append(r["rtf"])
             lats.append(r["latency"])
             print(f"run {i}: real-time factor {r['rtf']:.2f}x, latency median "
@@ -103,10 +133,12 @@ def main():
                   f"{1e3 * np.percentile(r['latency'], 99):.2f} ms "
                   f"({r['latency'].size} states)")
     allat = np.concatenate(lats)
-    print(f"closed loop over DDS (2 processes, lockstep): real-time factor median "
-          f"{np.median(rtfs):.2f}x (target >= 3); state-to-command latency median "
-          f"{1e3 * np.median(allat):.2f} ms, p99 {1e3 * np.percentile(allat, 99):.2f} ms "
-          f"(target p99 <= 2 ms)")
+    what = "3 processes with the recorder, latency from the bag" if args.recorder else \
+        "2 processes, latency seen by an observer"
+    print(f"closed loop over DDS ({what}, lockstep): real-time factor median "
+          f"{np.median(rtfs):.2f}x (target >= {3 if args.recorder else 5}); state-to-command "
+          f"latency median {1e3 * np.median(allat):.2f} ms, p99 "
+          f"{1e3 * np.percentile(allat, 99):.2f} ms (target p99 <= 1 ms)")
     rclpy.try_shutdown()
 
 

@@ -15,7 +15,8 @@ class ProxQpSolver(QpSolver):
 
     The solver is initialised (``init``, about 3 ms on JVRC-1) on the first solve, when the
     shapes (n, n_eq, n_in) change and after a failure; otherwise ``update`` + ``solve`` starts
-    from the previous primal-dual solution (a couple of iterations).
+    from the previous primal-dual solution (``COLD_START_WITH_PREVIOUS_RESULT``: its x, y, z,
+    with the proximal parameters reset; a couple of iterations).
 
     The dense backend is fixed to PrimalDualLDLT. ProxSuite's ``Automatic`` choice switches to
     PrimalLDLT once there are many inequality rows for the size of x (e.g. joint position and
@@ -63,7 +64,10 @@ class ProxQpSolver(QpSolver):
         qp.settings.max_iter = self.max_iter
         qp.settings.max_iter_in = self.max_iter_in
         qp.settings.verbose = False
-        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        # the previous primal-dual solution, with fresh proximal parameters: after a hard cycle
+        # (an activation, a cap hit) the ones it left behind made the next cycles crawl
+        # (relative-velocity rows: median 25 iterations against 1-2)
+        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.COLD_START_WITH_PREVIOUS_RESULT
         qp.init(p.H, p.g, p.A, p.b, p.C, p.l, p.u)
         self._qp, self._shape = qp, p.shape
         self.initialisations += 1

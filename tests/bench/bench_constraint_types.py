@@ -1,0 +1,390 @@
+"""Iterations and step time per constraint type, and the step's floor: ``python
+tests/bench/bench_constraint_types.py [--steps 2000] [--cases joint_position] [--rounds 3]``.
+
+Each case adds one constraint type (or the joint-position + joint-velocity pair the issue
+names) to the base tasks of ``bench_controller_step`` (posture + right hand reaching
+[0.25, -0.15, 0.1] m away) with one formulation, in the same kinematic closed loop
+(``Controller.step``, its vdot integrated as the next state, encoders and IMU made from it).
+Every type runs ``idle`` (bounds far away: the rows exist, few activate) and ``active``
+(targets pushing into the bounds: a posture target past the joint limits, a box face in the
+hand's way, a CoM polygon edge in front of the CoM, velocity limits at 5 %...). The last case
+is ``bench_controller_step``'s own constraint set.
+
+Per case: inequality rows, steps with an enforced row, ProxQP iterations (median, p99, max,
+and the mean as a multiple of the base case's), step time (median, p99), and the floor: the
+same run replayed with the solver wrapped to keep each built problem, then Pinocchio alone
+(the least calls that fill what ``update_kinematics`` + ``update_dynamics`` give the QP) on the
+estimated states and ProxQP alone (a dense QP with our settings, ``update`` + ``solve``, warm
+started as ours) on the kept problems; ``step / floor`` is the step's median over the sum of
+the two medians (target <= 2). ``--rounds N`` times the step (replayed) and the floors N
+times, alternately, and pools them: the machine is shared, and a single pass of each is at
+the mercy of whatever else runs then (the ``load`` column is the 1-min load after the case).
+
+Only the public API is used: ``build_controller``, ``Controller.step``, ``StepResult``,
+``Controller.solver`` (wrapped) and the ``QpProblem`` it is given.
+"""
+
+import argparse
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+import proxsuite
+
+from controller_pkg.config import build_controller
+from controller_pkg.robot_model import RobotModel
+
+DT = 0.005
+PAIRS = [["WAIST_R_S", "L_ELBOW_P_S"], ["WAIST_R_S", "R_ELBOW_P_S"]]
+FORMULATIONS = ("adaptive_gains", "velocity_damper", "viability")
+#: activation margins per geometry, in its unit (velocity-kind geometries have none)
+H_D = {"joint_position": 0.1, "distance": 0.04, "com_polygon": 0.02, "cartesian_box": 0.05,
+       "field_of_view": 0.1, "joint_velocity": 0.1, "relative_velocity": 0.04}
+HAND_OFFSET = (0.25, -0.15, 0.10)
+#: steps left out at the start of each run (solver initialisation)
+SKIP = 10
+
+
+@dataclass
+class Case:
+    """One run: constraints (name -> config) and the task targets that load them."""
+
+    name: str
+    constraints: dict
+    hand_offset: tuple = HAND_OFFSET
+    posture_target: dict = field(default_factory=dict)
+
+
+@dataclass
+class Scene:
+    """Where things are at the initial state (to place bounds and targets)."""
+
+    q0: np.ndarray
+    hand: np.ndarray
+    com: np.ndarray
+    camera: pin.SE3
+
+
+def scene(robot: RobotModel) -> Scene:
+    """The reference posture with the soles on the ground, and its hand, CoM and camera."""
+    model, data = robot.model, robot.model.createData()
+    q = robot.q_reference.copy()
+    pin.framesForwardKinematics(model, data, q)
+    sole = np.mean([data.oMf[robot.frame_id(f)].translation[2]
+                    for f in ("L_ANKLE_P_S", "R_ANKLE_P_S")]) - 0.1077
+    q[2] -= sole
+    pin.framesForwardKinematics(model, data, q)
+    return Scene(q, data.oMf[robot.frame_id("r_wrist")].translation.copy(),
+                 pin.centerOfMass(model, data, q).copy(),
+                 data.oMf[robot.frame_id("dcamera")].copy())
+
+
+def geometry(kind: str, robot: RobotModel, sc: Scene, active: bool) -> tuple[dict, dict]:
+    """(geometry config, task targets) of one constraint type, idle or active."""
+    joints = list(robot.joint_names)
+    hand = sc.hand
+    targets = {}
+    if kind == "joint_position":
+        cfg = {"joints": joints}
+        if active:  # elbows and right shoulder roll held 0.01 rad inside their upper
+            # limits (targets past them are refused), the hand at the edge of its reach: its
+            # task pulls the elbow straight (0.45 m out, the kinematic loop stretches the knees
+            # past their limits and most QPs are infeasible)
+            upper = {n: robot.limits.q_max[robot.joint_index(n)] - 0.01
+                     for n in ("R_ELBOW_P", "R_SHOULDER_R", "L_ELBOW_P")}
+            targets["posture_target"] = upper
+            targets["hand_offset"] = (0.35, -0.20, 0.10)
+    elif kind == "joint_velocity":
+        cfg = {"joints": joints, "scale": 0.05 if active else 1.0}
+    elif kind in ("distance", "relative_velocity"):
+        cfg = {"pairs": PAIRS}
+        cfg.update({"delta_min": [0.06, 0.06]} if kind == "distance"
+                   else {"min_rate": [-0.05, -0.05]})
+        if active:  # the right hand across the belly: the elbow comes to the torso
+            targets["hand_offset"] = (0.05, 0.30, 0.05)
+    elif kind == "com_polygon":
+        x0 = sc.com[0]
+        front = x0 + (0.015 if active else 0.075)
+        cfg = {"vertices": [[x0 - 0.075, -0.1], [front, -0.1], [front, 0.1],
+                            [x0 - 0.075, 0.1]]}
+        if active:
+            targets["hand_offset"] = (0.40, -0.10, 0.10)
+    elif kind == "cartesian_box":
+        goal = hand + np.asarray(HAND_OFFSET)
+        upper = goal + (np.array([-0.10, 0.5, -0.05]) if active else 0.3)
+        cfg = {"frame": "R_WRIST_Y_S", "lower": (hand - 0.3).tolist(), "upper": upper.tolist()}
+    elif kind == "field_of_view":
+        axis = sc.camera.rotation[:, 2]
+        angle = 0.35 if active else 0.0
+        rot = pin.exp3(np.array([0.0, 0.0, angle]))
+        cfg = {"frame": "dcamera", "target": (sc.camera.translation + rot @ axis).tolist(),
+               "half_angle": 0.40}
+    else:
+        raise ValueError(kind)
+    return cfg, targets
+
+
+def cases(robot: RobotModel, sc: Scene) -> list[Case]:
+    """The benchmark's cases (see the module docstring)."""
+    out = [Case("base", {})]
+    kinds = ("joint_position", "joint_velocity", "distance", "com_polygon", "cartesian_box",
+             "relative_velocity", "field_of_view")
+    for mode in ("idle", "active"):
+        active = mode == "active"
+        for kind in (*kinds, "joint_position+joint_velocity"):
+            for form in FORMULATIONS:
+                cons, targets = {}, {}
+                for part in kind.split("+"):
+                    cfg, t = geometry(part, robot, sc, active)
+                    cfg = {"type": part, **cfg,
+                           "formulation": {"type": form, "h_d": H_D[part]}}
+                    cons[part] = cfg
+                    targets.update(t)
+                out.append(Case(f"{kind}/{form}/{mode}", cons, **targets))
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from bench_controller_step import config as bench_config
+
+    _, bcfg = bench_config(True, "adaptive_gains")
+    out.append(Case("bench_controller_step set", bcfg["constraints"]))
+    return out
+
+
+def controller_config(robot: RobotModel, sc: Scene, case: Case) -> dict:
+    """The controller config of a case: bench_controller_step's tasks plus its constraints."""
+    return {
+        "dt": DT,
+        "tasks": {
+            "posture": {"type": "posture", "kp": 10.0, "target": case.posture_target or None},
+            "right_hand": {"type": "frame_position", "frame": "r_wrist", "kp": 50.0,
+                           "weight": 100.0,
+                           "target": (sc.hand + np.asarray(case.hand_offset)).tolist()},
+        },
+        "constraints": case.constraints,
+    }
+
+
+class RecordingSolver:
+    """Wraps a controller's solver: notes the problem's shape, keeps copies when asked."""
+
+    def __init__(self, inner, keep: bool):
+        self.inner, self.keep = inner, keep
+        self.problems = []
+        self.shape = None
+
+    def solve(self, problem):
+        """Note (and maybe keep) the problem, then solve it with the wrapped solver."""
+        self.shape = problem.shape
+        if self.keep:
+            self.problems.append(problem.copy())
+        return self.inner.solve(problem)
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+
+def closed_loop(robot: RobotModel, sc: Scene, case: Case, steps: int, inputs=None,
+                keep: bool = False) -> dict:
+    """Run a case's closed loop, or replay its recorded ``inputs`` (keeping the problems and
+    the estimated states with ``keep``)."""
+    ctl = build_controller(controller_config(robot, sc, case), robot)
+    model = robot.model
+    recorder = ctl.solver = RecordingSolver(ctl.solver, keep=keep)
+    q, v = sc.q0.copy(), np.zeros(robot.nv)
+    rec = {k: [] for k in ("time", "iterations", "enforced", "inputs", "q", "v")}
+    failures, kinds = 0, {}
+    for k in range(steps):
+        if inputs is None:
+            sample = (k * DT, q[7:].copy(), (q[3:7].copy(), v[3:6].copy()))
+        else:
+            sample = inputs[k]
+        t0 = time.perf_counter()
+        try:
+            res = ctl.step(*sample)
+        except Exception as exc:  # noqa: BLE001 - counted and reported
+            rec["time"].append(time.perf_counter() - t0)
+            failures += 1
+            text = str(exc)
+            kind = (text.split("QPSolverOutput.", 1)[1].split(maxsplit=1)[0]
+                    if "QPSolverOutput." in text else type(exc).__name__)
+            kinds[kind] = kinds.get(kind, 0) + 1
+            kinds.setdefault("first at step", k)
+            rec["inputs"].append(sample)
+            if inputs is None:  # the node holds its last command: the robot stops there
+                v = np.zeros(robot.nv)
+            continue
+        rec["time"].append(time.perf_counter() - t0)
+        rec["iterations"].append(res.qp_iterations)
+        rec["inputs"].append(sample)
+        if inputs is None:
+            rec["enforced"].append(sum(int(np.sum(c.active)) for c in res.constraints))
+            q = pin.integrate(model, q, v * DT + 0.5 * res.vdot * DT * DT)
+            v = v + res.vdot * DT
+        elif keep:
+            rec["q"].append(res.state.q.copy())
+            rec["v"].append(res.state.v.copy())
+    out = {k: np.asarray(val[SKIP:]) for k, val in rec.items() if k not in ("inputs", "q", "v")}
+    out.update(failures=failures, failure_kinds=kinds, inputs=rec["inputs"], q=rec["q"],
+               v=rec["v"],
+               n_in=recorder.shape[2] if recorder.shape else 0,
+               max_iter=getattr(recorder.inner, "max_iter", 200),
+               eps_abs=getattr(recorder.inner, "eps_abs", 1e-6),
+               max_iter_in=getattr(recorder.inner, "max_iter_in", None),
+               problems=recorder.problems)
+    return out
+
+
+def kinematics_floor(robot: RobotModel, qs, vs) -> np.ndarray:
+    """Per-state time [s] of the Pinocchio calls that fill what the QP reads.
+
+    Placements, joint Jacobians and their time variation, velocities and accelerations at
+    vdot = 0, frame placements, M, nle, CoM with its velocity, drift and Jacobian: one
+    ``computeAllTerms`` plus the Jacobians' time variation, the frames and the CoM drift.
+    """
+    model, data = robot.model, robot.model.createData()
+    times = np.empty(len(qs))
+    perf = time.perf_counter
+    acc = pin.KinematicLevel.ACCELERATION
+    for k, (q, v) in enumerate(zip(qs, vs, strict=True)):
+        t0 = perf()
+        pin.computeAllTerms(model, data, q, v)
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        pin.updateFramePlacements(model, data)
+        pin.centerOfMass(model, data, acc, False)
+        times[k] = perf() - t0
+    return times
+
+
+def solve_floor(problems, max_iter: int, eps_abs: float, max_iter_in: int | None = None,
+                guess=proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT,
+                backend=proxsuite.proxqp.dense.DenseBackend.PrimalDualLDLT,
+                explicit_warm_start: bool = False, update_preconditioner: bool = False) -> dict:
+    """ProxQP alone on a sequence of problems: per-problem ``update`` + ``solve`` times [s].
+
+    One dense QP, initialised on the first problem (and again when the shape changes or a
+    solve fails), then updated; iteration caps as the controller's (``max_iter_in`` None:
+    ProxSuite's default). With ``explicit_warm_start`` the previous (x, y, z) is passed
+    to ``solve`` (the ``WARM_START`` guess); ``update_preconditioner`` is passed to ``update``.
+
+    Returns:
+        dict: ``time`` (N,), ``iterations`` (N,), ``failures``, ``x`` (N, n).
+    """
+    qp, shape = None, None
+    n = len(problems)
+    times, iters = np.empty(n), np.empty(n, dtype=int)
+    xs = []
+    failures = 0
+    solved = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+    prev = None
+    perf = time.perf_counter
+    for k, p in enumerate(problems):
+        t0 = perf()
+        if qp is None or p.shape != shape:
+            qp = proxsuite.proxqp.dense.QP(*p.shape, dense_backend=backend)
+            qp.settings.eps_abs, qp.settings.eps_rel = eps_abs, 0.0
+            qp.settings.max_iter, qp.settings.verbose = max_iter, False
+            if max_iter_in is not None:
+                qp.settings.max_iter_in = max_iter_in
+            qp.settings.initial_guess = guess
+            qp.init(p.H, p.g, p.A, p.b, p.C, p.l, p.u)
+            shape = p.shape
+        else:
+            qp.update(p.H, p.g, p.A, p.b, p.C, p.l, p.u,
+                      update_preconditioner=update_preconditioner)
+        if explicit_warm_start and prev is not None:
+            qp.solve(*prev)
+        else:
+            qp.solve()
+        times[k] = perf() - t0
+        res = qp.results
+        iters[k] = res.info.iter
+        xs.append(res.x.copy())
+        if res.info.status != solved:
+            failures += 1
+            qp, prev = None, None
+        else:
+            prev = (res.x.copy(), res.y.copy(), res.z.copy())
+    return {"time": times, "iterations": iters, "failures": failures, "x": np.asarray(xs)}
+
+
+def run_case(robot: RobotModel, sc: Scene, case: Case, steps: int, floor: bool,
+             rounds: int = 1) -> dict:
+    """The timed run and, with ``floor``, its replay and the floor timings.
+
+    With ``rounds`` > 1, the step (replayed on the recorded inputs) and the two floors are
+    timed again, alternately, ``rounds - 1`` more times; all times are pooled.
+    """
+    out = closed_loop(robot, sc, case, steps)
+    if not floor:
+        return out
+    rep = closed_loop(robot, sc, case, steps, inputs=out["inputs"], keep=True)
+    kin, sol, step = [], [], [out["time"]]
+    for r in range(rounds):
+        if r:
+            step.append(closed_loop(robot, sc, case, steps, inputs=out["inputs"])["time"])
+        kin.append(kinematics_floor(robot, rep["q"], rep["v"])[SKIP:])
+        sol.append(solve_floor(rep["problems"], rep["max_iter"], rep["eps_abs"],
+                               rep["max_iter_in"])["time"][SKIP:])
+    out["time"] = np.concatenate(step)
+    out["kin_floor"], out["solve_floor"] = np.concatenate(kin), np.concatenate(sol)
+    return out
+
+
+def stats(x: np.ndarray, scale: float = 1.0) -> tuple[float, float]:
+    """(median, p99) of x times scale."""
+    return float(np.median(x) * scale), float(np.percentile(x, 99) * scale)
+
+
+def main() -> None:
+    """Run the cases and print one line each."""
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--cases", default="", help="only cases whose name contains this")
+    parser.add_argument("--no-floor", action="store_true", help="skip the floor replays")
+    parser.add_argument("--rounds", type=int, default=1,
+                        help="alternations of step replay / kinematics floor / solve floor")
+    args = parser.parse_args()
+    robot = RobotModel.jvrc1()
+    sc = scene(robot)
+    selected = [c for c in cases(robot, sc) if args.cases in c.name or c.name == "base"]
+    print(f"JVRC-1, {args.steps} steps a case (first {SKIP} left out), tasks posture + right "
+          f"hand; load {os.getloadavg()[0]:.2f}")
+    head = (f"{'case':<52}{'rows':>5}{'enf%':>5}{'fail':>5}{'it med':>7}{'p99':>5}{'max':>5}"
+            f"{'x base':>7}{'step ms':>8}{'p99':>6}")
+    if not args.no_floor:
+        head += f"{'kin ms':>7}{'qp ms':>6}{'step/floor':>11}"
+    head += f"{'load':>6}"
+    print(head)
+    base_mean = None
+    t_start = time.perf_counter()
+    failed = []
+    for case in selected:
+        out = run_case(robot, sc, case, args.steps, not args.no_floor, args.rounds)
+        it = out["iterations"]
+        mean = float(np.mean(it)) if it.size else float("nan")
+        if base_mean is None:
+            base_mean = mean
+        step_med, step_p99 = stats(out["time"], 1e3)
+        enforced = 100.0 * float(np.mean(out["enforced"] > 0)) if out["enforced"].size else 0
+        line = (f"{case.name:<52}{out['n_in']:>5}{enforced:>5.0f}{out['failures']:>5}"
+                f"{np.median(it):>7.0f}{np.percentile(it, 99):>5.0f}{it.max():>5}"
+                f"{mean / base_mean:>7.1f}{step_med:>8.3f}{step_p99:>6.2f}")
+        if not args.no_floor:
+            kin, qp = np.median(out["kin_floor"]) * 1e3, np.median(out["solve_floor"]) * 1e3
+            line += f"{kin:>7.3f}{qp:>6.3f}{step_med / (kin + qp):>11.2f}"
+        line += f"{os.getloadavg()[0]:>6.2f}"
+        print(line, flush=True)
+        if out["failures"]:
+            failed.append(f"{case.name}: {out['failure_kinds']}")
+    if failed:
+        print("failed steps (status: count; the kinematic loop then stops the robot, v = 0, as "
+              "a held command would):\n  " + "\n  ".join(failed))
+    print(f"wall {time.perf_counter() - t_start:.0f} s; load {os.getloadavg()[0]:.2f} "
+          "(1-min average; 2 cores shared)")
+
+
+if __name__ == "__main__":
+    main()
