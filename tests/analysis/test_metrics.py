@@ -92,3 +92,15 @@ def test_table_formats_units_and_none():
     assert md[0].startswith("| run | formulation |") and len(md) == 3
     assert "r1" in table.text()
     assert run.to_dict()["rows"][0]["velocity_at_bound"] is None
+
+
+def test_high_frequency_rms_keeps_only_the_chattering():
+    from controller_pkg.analysis.metrics import row_metrics
+
+    t = np.arange(0.0, 6.0, 0.005)
+    slow, fast = 2.0 * np.sin(2 * np.pi * 0.5 * t), 0.3 * np.sin(2 * np.pi * 20.0 * t)
+    h = np.full(t.size, -0.01)  # active throughout
+    m = row_metrics(t, h, np.zeros_like(t), slow + fast, margin=0.0, noise_floor=1e-3)
+    inner = slice(200, -200)  # away from the filter's ends
+    assert m["rms_hdd"] == pytest.approx(np.sqrt(np.mean((slow + fast) ** 2)), rel=1e-9)
+    assert m["rms_hdd_hf"] == pytest.approx(np.sqrt(np.mean(fast[inner] ** 2)), rel=0.1)

@@ -20,6 +20,9 @@ POSITION rows (distance, CoM polygon, joint position, box, field of view), unit 
   noise band counts once); the total over all segments divided by ``time_active`` [1/s].
 - ``rms_hdd = sqrt(mean(hdd_i^2 over active samples))`` [u/s^2]: the primary chattering
   figure.
+- ``rms_hdd_hf``: the same RMS of ``hdd`` minus its zero-phase low-pass at
+  ``HF_CUTOFF_HZ`` (3 Hz, a 2nd-order Butterworth run forwards and backwards over the whole
+  trace): the high-frequency chattering, without the motion the task itself asks for.
 
 VELOCITY rows (joint velocity, relative velocity; ``h`` is the velocity margin), unit ``u``
 the rate's (m/s, rad/s):
@@ -97,6 +100,7 @@ class RowMetrics:
     sign_changes: int
     sign_changes_per_s: float | None
     rms_hdd: float | None
+    rms_hdd_hf: float | None = None
 
 
 @dataclass(frozen=True)
@@ -214,6 +218,8 @@ def row_metrics(
             velocity = float(np.median(np.abs(hd[near])))
     c = chatter[idx]
     c = c[np.isfinite(c)]
+    hf = high_frequency(t, chatter)[idx]
+    hf = hf[np.isfinite(hf)]
     return {
         "min_h": min_h,
         "max_violation": max(0.0, -min_h),
@@ -222,7 +228,29 @@ def row_metrics(
         "sign_changes": changes,
         "sign_changes_per_s": changes / time_active if time_active > 0.0 else None,
         "rms_hdd": float(np.sqrt(np.mean(c ** 2))) if c.size else None,
+        "rms_hdd_hf": float(np.sqrt(np.mean(hf ** 2))) if hf.size else None,
     }
+
+
+#: Cut-off of the low-pass removed from hdd for ``rms_hdd_hf`` [Hz].
+HF_CUTOFF_HZ = 3.0
+
+
+def high_frequency(t: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``x`` minus its zero-phase low-pass at HF_CUTOFF_HZ (NaN where x is not finite)."""
+    from scipy.signal import butter, filtfilt
+
+    out = np.full(x.shape, np.nan)
+    ok = np.isfinite(x)
+    if np.count_nonzero(ok) < 16 or t.size < 2:
+        return out
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0:
+        return out
+    b, a = butter(2, HF_CUTOFF_HZ * 2.0 * dt)  # normalised to the Nyquist frequency
+    xf = np.where(ok, x, 0.0)
+    out[ok] = (xf - filtfilt(b, a, xf))[ok]
+    return out
 
 
 def velocity_margin(bound: np.ndarray, analysis: Mapping) -> float:
