@@ -1,8 +1,10 @@
 """Publish a controller-like stream (8 topics) at a fixed rate, from its own process.
 
-Usage: python stream_publisher.py RATE_HZ TICKS [PREFIX] — waits until every topic has a
-subscriber, publishes TICKS ticks of all topics at RATE_HZ, waits for the acknowledgements and
-prints a JSON line {"sent": N, "elapsed": s, "topics": [...]}.
+Usage: python stream_publisher.py RATE_HZ TICKS [PREFIX [DEPTH]] — waits until every topic has a
+subscriber, prints a JSON line {"start": true} as it starts, publishes TICKS ticks of all topics
+at RATE_HZ, waits for the acknowledgements and prints a JSON line
+{"sent": N, "elapsed": s, "topics": [...]}. DEPTH: publisher history depth (keep-last, reliable;
+default 100): a subscriber that does not acknowledge DEPTH messages in time loses the oldest.
 """
 
 import json
@@ -82,10 +84,11 @@ def main():
     """Publish the stream, print what was sent."""
     rate, ticks = float(sys.argv[1]), int(sys.argv[2])
     prefix = sys.argv[3] if len(sys.argv) > 3 else "/stream"
+    depth = int(sys.argv[4]) if len(sys.argv) > 4 else 100
     rclpy.init()
     node = Node("stream_publisher")
     stream = messages(prefix)
-    pubs = [(node.create_publisher(cls, topic, QoSProfile(depth=100)), make)
+    pubs = [(node.create_publisher(cls, topic, QoSProfile(depth=depth)), make)
             for topic, cls, make in stream]
     try:
         deadline = time.monotonic() + 30.0
@@ -95,6 +98,7 @@ def main():
         # Pre-build the messages so that the publishing loop is not limited by Python.
         prebuilt = [[make(k) for k in range(min(ticks, 200))] for _, make in pubs]
         period = 1.0 / rate
+        print(json.dumps({"start": True}), flush=True)
         t0 = time.monotonic()
         for k in range(ticks):
             target = t0 + k * period

@@ -13,6 +13,7 @@ rosbag2 writes, and a file cut by a crash keeps every complete chunk (:func:`rec
 from controller_pkg.recording.bag_metadata import BagMetadata, TopicInfo
 from controller_pkg.recording.bag_reader import BagMessage, BagReader, mcap_files
 from controller_pkg.recording.bag_writer import BagWriter, storage_file_name
+from controller_pkg.recording.clock_history import ClockHistory, clock_ns
 from controller_pkg.recording.errors import (
     BagExistsError,
     BagFormatError,
@@ -49,6 +50,7 @@ __all__ = [
     "BagMetadata",
     "BagReader",
     "BagWriter",
+    "ClockHistory",
     "DefinitionNotFound",
     "ExpectedTopic",
     "MessageDefinition",
@@ -60,6 +62,7 @@ __all__ = [
     "TopicRecorder",
     "adapt_offer_to_recorded_offers",
     "adapt_request_to_offers",
+    "clock_ns",
     "dump_qos_profiles",
     "header_stamp_ns",
     "mcap_files",

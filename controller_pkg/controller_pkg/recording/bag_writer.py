@@ -2,25 +2,27 @@
 
 ``<folder>/<folder name>_0.mcap`` (profile ``ros2``, ros2msg schemas, ``cdr`` messages, channel
 metadata ``offered_qos_profiles`` and ``topic_type_hash``) plus ``<folder>/metadata.yaml``.
-Chunked: a crash loses at most the chunk in progress (see :mod:`.recover`).
+Chunked: a crash loses at most the chunk in progress (see :mod:`.recover`). The MCAP records are
+written by :class:`.McapWriter` (the bytes ``mcap.writer.Writer`` writes, at a fraction of its
+cost per message).
 """
 
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import yaml
-from mcap.writer import CompressionType, Writer
 
 from controller_pkg.recording.bag_metadata import TopicInfo, metadata_from_counts
 from controller_pkg.recording.errors import BagExistsError, RecordingError
+from controller_pkg.recording.mcap_writer import McapWriter
 from controller_pkg.recording.message_definition import SCHEMA_ENCODING, MessageDefinition
 from controller_pkg.recording.qos_profile import QosProfile, dump_qos_profiles
 
 PROFILE = "ros2"
 MESSAGE_ENCODING = "cdr"
 LIBRARY = "controller_pkg.recording (mcap-python)"
-COMPRESSIONS = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD,
-                "lz4": CompressionType.LZ4}
+#: parameter value -> the MCAP chunk compression name
+COMPRESSIONS = {"none": "", "zstd": "zstd", "lz4": "lz4"}
 
 
 def storage_file_name(folder: Path) -> str:
@@ -70,9 +72,10 @@ class BagWriter:
             self._stream = self.path.open("wb")
         except OSError as exc:
             raise RecordingError(f"cannot create bag '{self.folder}': {exc}") from exc
-        self._writer = Writer(self._stream, chunk_size=chunk_size,
-                              compression=COMPRESSIONS[compression])
+        self._writer = McapWriter(self._stream, chunk_size=chunk_size,
+                                  compression=COMPRESSIONS[compression])
         self._writer.start(profile=PROFILE, library=LIBRARY)
+        self._add_message = self._writer.add_message
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, _Channel] = {}
         self._counts: dict[int, int] = {}
@@ -110,13 +113,11 @@ class BagWriter:
     def write(self, channel_id: int, log_time_ns: int, data: bytes,
               publish_time_ns: int | None = None) -> None:
         """Append one serialized message (log time [ns], publish time [ns], CDR bytes)."""
-        count = self._counts[channel_id]
-        self._writer.add_message(
-            channel_id=channel_id, log_time=log_time_ns, data=data,
-            publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
-            sequence=count,
-        )
-        self._counts[channel_id] = count + 1
+        counts = self._counts
+        count = counts[channel_id]
+        self._add_message(channel_id, log_time_ns, data,
+                          log_time_ns if publish_time_ns is None else publish_time_ns, count)
+        counts[channel_id] = count + 1
         self.message_count += 1
         self.bytes_written += len(data)
         if self.first_ns is None or log_time_ns < self.first_ns:

@@ -7,7 +7,10 @@ Topics are discovered every ``discovery_period`` [s] (publishers that appear lat
 subscribed raw (the serialized bytes are written as received, never re-encoded) with a QoS
 adapted to the publishers' offers, as rosbag2 does. ``expected_topics`` (``"/name:pkg/msg/Type"``)
 are subscribed at start-up, before any publisher exists, so that their first message is kept;
-a caller waits for :func:`recorder_subscribed` before it starts their publishers.
+a caller waits for :func:`recorder_subscribed` before it starts their publishers. The console
+script spins rclpy's EventsExecutor in batches (:func:`spin_in_batches`); each message goes
+through a :class:`~controller_pkg.recording.TopicRecorder` (publish time = source timestamp,
+log time = reception time).
 """
 
 import json
@@ -24,11 +27,11 @@ import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import (
     ParameterException,
     ParameterUninitializedException,
 )
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
@@ -39,11 +42,15 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_srvs.srv import Trigger
 
 from controller_pkg.errors import ConfigurationError
 from controller_pkg.recording import (
     INFINITE_NS,
     BagWriter,
+    ClockHistory,
     DefinitionNotFound,
     ExpectedTopic,
     MessageDefinitionSource,
@@ -51,6 +58,8 @@ from controller_pkg.recording import (
     RecordingError,
     TopicRecorder,
     adapt_request_to_offers,
+    clock_ns,
+    header_stamp_ns,
     message_class,
     parse_expected_topics,
 )
@@ -137,7 +146,8 @@ class RecorderStats:
         topics: topics subscribed.
         received: messages taken from the subscriptions.
         written: messages written to the bag.
-        lost: messages the middleware reported lost (message-lost events).
+        lost: messages lost before the recorder: gaps in the publishers' sequence numbers
+            (exact for a topic with one publisher).
         write_errors: messages that could not be written (I/O error).
         bytes_written: payload bytes written [bytes].
         received_by_topic: ``received`` per topic.
@@ -167,8 +177,9 @@ class McapRecorder(Node):
         self._declare_parameters()
         p = self._read_parameters()
         self.use_header_stamp = p["use_header_stamp"]
-        # Under simulation the log time is the /clock time of reception.
+        # Under simulation the log time is the /clock time at reception (ClockHistory).
         self.use_sim_time = bool(self.get_parameter("use_sim_time").value)
+        self.clock_history = ClockHistory() if self.use_sim_time else None
         self.qos_depth = p["qos_depth"]
         self.topics = p["topics"]
         self.topic_regex = compile_regex("topic_regex", p["topic_regex"])
@@ -176,6 +187,7 @@ class McapRecorder(Node):
         self.include_hidden = p["include_hidden"]
         self.max_duration = p["max_duration"]
         self.executor_kind = p["executor"]
+        self.spin_period = p["spin_period"]
         self.definitions = MessageDefinitionSource()
         self.expected = self._check_expected(p["expected_topics"])
         self.writer = BagWriter(Path(p["output"]), chunk_size=p["chunk_size"],
@@ -185,7 +197,6 @@ class McapRecorder(Node):
         self._recorders: dict[str, TopicRecorder] = {}
         self._skipped: set[str] = set()
         self._offers: dict[str, list[QosProfile]] = {}
-        self.lost = 0
         self.closed = False
         self.started = time.monotonic()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -197,12 +208,24 @@ class McapRecorder(Node):
         self._stats_timer = (self.create_timer(p["stats_period"], self.log_stats, clock=steady)
                              if p["stats_period"] > 0 else None)
         self.get_logger().info(f"recording to {self.writer.path}")
+        # The log times under sim time. Not the node's ROS clock: its TimeSource keeps one /clock
+        # message (depth 1), so a batch would read the batch's last /clock for all its messages.
+        # Best effort matches every /clock publisher; the depth holds the /clock of a batch. The
+        # EventsExecutor runs the callbacks in arrival order, so a message's /clock is in the
+        # history when it is written (test_batched_log_time_is_the_clock_at_reception).
+        self._clock_sub = (self.create_subscription(
+            ClockMsg, "/clock", self.clock_history, QoSProfile(
+                depth=self.qos_depth, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
+            if self.clock_history is not None else None)
         for topic in self.expected.values():
             self._subscribe_expected(topic)
         if self.expected:
             self.get_logger().info(
                 f"subscribed up front to {len(self.expected)} expected topics: "
                 f"{', '.join(self.expected)}")
+        # A late publisher's first message is recorded once its writer has matched the
+        # recorder's reader: a caller can wait for the counts (JSON) before that publisher sends.
+        self.create_service(Trigger, "~/matched", self._on_matched)
         self.discover()
 
     def _declare_parameters(self):
@@ -256,11 +279,16 @@ class McapRecorder(Node):
         self.declare_parameter("executor", "events", ParameterDescriptor(
             description=f"executor of the console script, one of {list(EXECUTORS)} (events: "
                         "rclpy's EventsExecutor, about 10x less overhead per message)", **ro))
+        self.declare_parameter("spin_period", 0.25, ParameterDescriptor(
+            description="the console script wakes this often and writes every message queued "
+                        "meanwhile [s] (a wake-up costs about 30 us of CPU); 0 = a wake-up per "
+                        "message. Keep qos_depth above spin_period x the fastest topic's rate",
+            floating_point_range=fp(0.0, 1.0), **ro))
 
     def _read_parameters(self) -> dict:
         names = ["output", "topic_regex", "exclude_regex", "include_hidden", "discovery_period",
                  "qos_depth", "chunk_size", "flush_period", "compression", "use_header_stamp",
-                 "max_duration", "stats_period", "executor"]
+                 "max_duration", "stats_period", "executor", "spin_period"]
         p = {name: self.get_parameter(name).value for name in names}
         p["topics"] = string_array_parameter(self, "topics")
         p["expected_topics"] = parse_expected_topics(
@@ -327,9 +355,12 @@ class McapRecorder(Node):
             return
         for topic, types in names_and_types:
             if topic in self.expected:
-                if self.expected[topic].type_name not in types:
-                    self._skip(topic, f"expected as {self.expected[topic].type_name} but the "
-                               f"graph has {types} (publishers of another type do not match)")
+                expected = self.expected[topic].type_name
+                if expected not in types and topic not in self._skipped:
+                    self._skipped.add(topic)
+                    self.get_logger().warning(
+                        f"{topic} is expected as {expected} but the graph has {types}: "
+                        "publishers of another type do not match, their messages are lost")
                 continue
             if topic in self._recorded or not self.wanted(topic):
                 continue
@@ -358,26 +389,31 @@ class McapRecorder(Node):
         if count % 100 == 1:  # log once per 100
             self.get_logger().error(f"write failed ({count} so far on this topic): {exc}")
 
+    def _stamp_of(self, topic: str, definition):
+        """Where the log time is read from the message itself, or None."""
+        if definition.has_header and self.use_header_stamp:
+            return header_stamp_ns
+        if self.clock_history is not None and topic == "/clock" \
+                and definition.type_name == "rosgraph_msgs/msg/Clock":
+            return clock_ns  # its own time: the history's copy may come microseconds later
+        return None
+
     def _topic_recorder(self, topic: str, type_name: str, channel: int | None) -> TopicRecorder:
         definition = self.definitions.get(type_name)
-        # rclpy's rcl clock handle: Clock.now() builds a Time object (about 3 us a call).
-        clock = self.get_clock().handle if self.use_sim_time else None
         return TopicRecorder(
             self.writer, channel=channel,
             open_channel=lambda: self._open_channel(topic, type_name),
-            now_ns=(lambda: clock.get_now().nanoseconds) if clock is not None else None,
-            use_header_stamp=definition.has_header and self.use_header_stamp,
+            log_clock=self.clock_history.at if self.clock_history is not None else None,
+            stamp_of=self._stamp_of(topic, definition),
             on_write_error=self._on_write_error)
 
     def _create_subscription(self, topic: str, type_name: str, qos: QoSProfile,
                              recorder: TopicRecorder):
-        cls = message_class(type_name)
-        try:
-            sub = self.create_subscription(
-                cls, topic, recorder, qos, raw=True,
-                event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_lost))
-        except Exception:  # the rmw may not support message-lost events
-            sub = self.create_subscription(cls, topic, recorder, qos, raw=True)
+        # No message-lost event handler: with rclpy 7.1's EventsExecutor and Fast DDS 2.14, taking
+        # that event while the reception thread reports a loss deadlocks the recorder (main
+        # thread blocked in DataReaderImpl::get_sample_lost_status). Losses are counted from the
+        # publication sequence numbers instead (TopicRecorder.lost).
+        sub = self.create_subscription(message_class(type_name), topic, recorder, qos, raw=True)
         self._recorded[topic] = sub
         self._recorders[topic] = recorder
 
@@ -406,10 +442,21 @@ class McapRecorder(Node):
         """The topics subscribed so far (expected ones from the start)."""
         return list(self._recorded)
 
-    def _on_lost(self, event):
-        self.lost += int(getattr(event, "total_count_change", 0))
+    def matched_publishers(self) -> dict[str, int]:
+        """Publishers matched by each recorded topic's subscription (reader side)."""
+        return {topic: sub.get_publisher_count() for topic, sub in self._recorded.items()}
+
+    def _on_matched(self, _request, response):
+        response.success = True
+        response.message = json.dumps(self.matched_publishers())
+        return response
 
     # Housekeeping.
+
+    @property
+    def lost(self) -> int:
+        """Messages lost before the recorder (gaps in the publication sequence numbers)."""
+        return sum(r.lost for r in self._recorders.values())
 
     @property
     def received(self) -> int:
@@ -513,6 +560,31 @@ def drain(executor, node: McapRecorder, timeout: float = 1.0, idle_spins: int = 
         idle = idle + 1 if node.received == before else 0
 
 
+def spin_in_batches(executor, until, period: float):
+    """Spin until ``until()`` holds, waking every ``period`` [s] to run what queued meanwhile.
+
+    A wake-up per message costs more than the message (about 30 us of CPU on a small VM): the
+    thread sleeps, the middleware queues the messages (in the subscriptions' history, depth
+    ``qos_depth``), and one spin of the EventsExecutor runs every queued callback. With a
+    ``SingleThreadedExecutor`` or ``period`` 0: ``spin_once`` in a loop, a wake-up per callback.
+    ``EventsExecutor.spin()`` (no timeout) of rclpy 7.1 stalls after a few events; the timed
+    spin used here does not.
+
+    Args:
+        executor: the executor holding the recorder.
+        until: stop condition, checked once per batch.
+        period: batch period [s].
+    """
+    if period <= 0 or isinstance(executor, Executor):
+        while not until():
+            executor.spin_once(timeout_sec=0.1)
+        return
+    never = Future()
+    while not until():
+        time.sleep(period)
+        executor.spin_until_future_complete(never, timeout_sec=0.0)
+
+
 def main(args=None):
     """Console script entry point: record until SIGINT/SIGTERM (or max_duration)."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -532,10 +604,8 @@ def main(args=None):
     executor = make_executor(node.executor_kind, node.context)
     executor.add_node(node)
     try:
-        # spin_once in a loop: EventsExecutor.spin() of rclpy 7.1 stalls after a few events;
-        # a signal is seen within one timeout.
-        while not stop and not node.done and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+        spin_in_batches(executor, lambda: bool(stop) or node.done or not rclpy.ok(),
+                        node.spin_period)
         if rclpy.ok():
             drain(executor, node)
     finally:
