@@ -1,13 +1,19 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!-- Fast DDS default profile of the project: every participant talks UDPv4 on 127.0.0.1 only.
      No shared-memory, no other interface, discovery peers on loopback. Replace this file (through
-     FASTDDS_DEFAULT_PROFILES_FILE) on purpose to distribute nodes over several machines. -->
+     FASTDDS_DEFAULT_PROFILES_FILE and FASTRTPS_DEFAULT_PROFILES_FILE, the name Fast DDS 2.14
+     reads) on purpose to distribute nodes over several machines. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <transport_descriptors>
       <transport_descriptor>
         <transport_id>loopback_udpv4</transport_id>
         <type>UDPv4</type>
+        <!-- 4 MiB socket buffers: with the 208 KiB default a loaded 2-core machine lost a few
+             200 Hz messages before they reached the recorder (the kernel caps these at
+             net.core.rmem_max / wmem_max) -->
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
         <interfaceWhiteList>
           <address>127.0.0.1</address>
         </interfaceWhiteList>

@@ -8,6 +8,8 @@ from controller_pkg.qp.qp_problem import QpProblem
 from controller_pkg.qp.qp_solver import QpSolution, QpSolver
 
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+_COLD_START = proxsuite.proxqp.InitialGuess.COLD_START_WITH_PREVIOUS_RESULT
+_EQUALITY_GUESS = proxsuite.proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
 
 
 class ProxQpSolver(QpSolver):
@@ -64,10 +66,10 @@ class ProxQpSolver(QpSolver):
         qp.settings.max_iter = self.max_iter
         qp.settings.max_iter_in = self.max_iter_in
         qp.settings.verbose = False
-        # the previous primal-dual solution, with fresh proximal parameters: after a hard cycle
-        # (an activation, a cap hit) the ones it left behind made the next cycles crawl
-        # (relative-velocity rows: median 25 iterations against 1-2)
-        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.COLD_START_WITH_PREVIOUS_RESULT
+        # The first solve after init starts from the equality-constrained guess: "previous
+        # result" would be the results' uninitialised memory, and two runs of one lockstep
+        # scenario then differed from their first command (by 1e-22 rad, growing).
+        qp.settings.initial_guess = _EQUALITY_GUESS
         qp.init(p.H, p.g, p.A, p.b, p.C, p.l, p.u)
         self._qp, self._shape = qp, p.shape
         self.initialisations += 1
@@ -81,6 +83,11 @@ class ProxQpSolver(QpSolver):
             self._qp.update(problem.H, problem.g, problem.A, problem.b, problem.C, problem.l,
                             problem.u)
         self._qp.solve()
+        if reinit:
+            # from now on the previous primal-dual solution, with fresh proximal parameters:
+            # after a hard cycle (an activation, a cap hit) the ones it left behind made the
+            # next cycles crawl (relative-velocity rows: median 25 iterations against 1-2)
+            self._qp.settings.initial_guess = _COLD_START
         res = self._qp.results
         status = res.info.status
         x = res.x

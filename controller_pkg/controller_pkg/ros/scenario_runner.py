@@ -31,12 +31,38 @@ from std_srvs.srv import SetBool
 from constraint_msgs.msg import BoundCommand, ControllerStatus
 from controller_pkg.errors import ConfigurationError
 from controller_pkg.ros.executors import make_executor
+from controller_pkg.ros.mcap_recorder import recorder_subscribed
 from controller_pkg.scenario import Scenario, load_scenario, node_parameters
 
 #: Sim time of control state 0: the simulator settles this long first (its settle_time).
 STATE0_TIME = 1.0
 #: Topics the recorder must be subscribed to before control starts (nothing is lost).
 SIM_TOPICS = ("/joint_states", "/imu", "/sim/ground_truth/base", "/sim/ground_truth/joints")
+
+#: What a run records from state 0 on (the recorder subscribes before their publishers exist).
+RECORDED_TOPICS = {
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/joint_states": "sensor_msgs/msg/JointState",
+    "/imu": "sensor_msgs/msg/Imu",
+    "/sim/ground_truth/base": "nav_msgs/msg/Odometry",
+    "/sim/ground_truth/joints": "sensor_msgs/msg/JointState",
+    "/joint_commands": "sensor_msgs/msg/JointState",
+    "/controller/constraints": "constraint_msgs/msg/ConstraintStateArray",
+    "/controller/status": "constraint_msgs/msg/ControllerStatus",
+    "/controller/estimated_base": "nav_msgs/msg/Odometry",
+    "/controller/bounds": "constraint_msgs/msg/BoundCommand",
+}
+
+
+def recorded_topics(scenario: Scenario) -> dict[str, str]:
+    """RECORDED_TOPICS plus the target topic of each task the timeline drives."""
+    topics = dict(RECORDED_TOPICS)
+    for e in scenario.timeline:
+        if e.task:
+            topics[f"/controller/targets/{e.task}"] = (
+                "sensor_msgs/msg/JointState" if e.kind == "posture"
+                else "geometry_msgs/msg/PointStamped")
+    return topics
 
 
 class TimelinePlayer(Node):
@@ -139,6 +165,33 @@ def set_paused(executor, player: TimelinePlayer, paused: bool, timeout: float = 
     _wait_for(executor, future.done, timeout, "the /sim/pause answer")
 
 
+def wait_for_matches(executor, player: TimelinePlayer, topics, timeout: float = 30.0):
+    """Until the recorder's subscription on every topic with a publisher has matched one.
+
+    Asks ``/mcap_recorder/matched`` (JSON: topic -> matched publishers); topics that nobody
+    publishes yet (a target topic of a later event) are not waited for.
+    """
+    import json
+
+    from std_srvs.srv import Trigger
+
+    client = player.create_client(Trigger, "/mcap_recorder/matched")
+    _wait_for(executor, client.service_is_ready, timeout, "the recorder's matched service")
+    deadline = time.monotonic() + timeout
+    while True:
+        future = client.call_async(Trigger.Request())
+        _wait_for(executor, future.done, timeout, "the recorder's matched answer")
+        matched = json.loads(future.result().message or "{}")
+        missing = [t for t in topics if player.count_publishers(t) > 0
+                   and matched.get(t, 0) < 1]
+        if not missing:
+            break
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"the recorder did not match the publishers of {missing}")
+        executor.spin_once(timeout_sec=0.02)
+    player.destroy_client(client)
+
+
 def prepare_output(scenario: Scenario, out: Path) -> dict:
     """Create the output folder; write the resolved scenario and the nodes' params files."""
     if out.exists() and any(out.iterdir()):
@@ -157,7 +210,8 @@ def prepare_output(scenario: Scenario, out: Path) -> dict:
         "qp_controller": node_parameters("qp_controller", scenario.controller),
         "mcap_recorder": node_parameters("mcap_recorder", {
             "output": str(out / "bag"), "use_sim_time": True, "discovery_period": 0.1,
-            "stats_period": 0.0}),
+            "stats_period": 0.0,
+            "expected_topics": [f"{t}:{k}" for t, k in recorded_topics(scenario).items()]}),
     }
     files = {}
     for name, p in params.items():
@@ -273,7 +327,6 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -
     try:
         procs["mcap_recorder"] = _start(cmd("mcap_recorder", "mcap_recorder"),
                                         logs / "mcap_recorder.log")
-        procs["sim_bridge"] = _start(cmd("sim_bridge", "sim_bridge"), logs / "sim_bridge.log")
 
         def check_alive():
             for name, p in procs.items():
@@ -281,12 +334,11 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -
                     raise RuntimeError(f"{name} exited with code {p.returncode}; see "
                                        f"{logs / (name + '.log')}")
 
-        def recorder_ready():
-            check_alive()
-            infos = [player.get_subscriptions_info_by_topic(t) for t in SIM_TOPICS]
-            return all(any(i.node_name == "mcap_recorder" for i in info) for info in infos)
-
-        _wait_for(executor, recorder_ready, 60.0, "sim_bridge and mcap_recorder")
+        topics = list(recorded_topics(scenario))
+        # the recorder first, subscribed to every topic, then the publishers
+        _wait_for(executor, lambda: check_alive() or recorder_subscribed(player, topics), 60.0,
+                  "mcap_recorder's subscriptions")
+        procs["sim_bridge"] = _start(cmd("sim_bridge", "sim_bridge"), logs / "sim_bridge.log")
         set_paused(executor, player, True)
         procs["qp_controller"] = _start(cmd("qp_controller", "qp_controller"),
                                         logs / "qp_controller.log")
@@ -297,6 +349,9 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -
             return player.done
 
         _wait_for(executor, lambda: player.ready() or running(), 60.0, "the controller")
+        # the recorder's readers must have matched every writer, or the first messages of a
+        # late publisher (the controller's) are lost
+        wait_for_matches(executor, player, topics)
         player.arm()
         set_paused(executor, player, False)
         _wait_for(executor, running, timeout or 60.0 + 20.0 * scenario.duration,
