@@ -35,6 +35,14 @@ sim_bridge:
     lockstep.timeout: 0.5
     # lockstep: before any command arrived, re-publish state 0 instead of timing out
     lockstep.wait_for_first_command: true
+    # realtime: where the wall-clock schedule runs: thread (a dedicated pacing thread; publishes from it) or executor (a timer at the physics rate on the node's executor); one of thread, executor
+    realtime.pacing: "thread"
+    # realtime: how long a period waits after its deadline for a late command, doing its physics steps in real time meanwhile [s]; cut to physics_rate/control_rate - 1 physics steps; 0: never wait; range [0.0, 1.0]
+    realtime.late_wait: 0.004
+    # realtime: how long after its nominal time a command is extrapolated along its qd* (q* + qd* t) in a late period; held (qd* = 0) after that [s]; range [0.0, 1.0]
+    realtime.max_extrapolation: 0.01
+    # realtime: lateness in control periods beyond which the schedule is moved to now instead of catching up (a resync, counted); range [1, 100000]
+    realtime.resync_periods: 40
     # shell patterns of the joints of the leg group (the rest is upper_body)
     servo.legs.joints: ["*_HIP_*", "*_KNEE", "*_ANKLE_*", "WAIST_*"]
     # leg (and waist) servo stiffness [Nm/rad]; range [0.0, 1000000.0]
@@ -51,9 +59,9 @@ sim_bridge:
     servo.upper_body.armature: 0.2
     # extra control periods between a command and its application (1: the one-period delay of a real robot's servo bus); range [0, 10]
     actuation_delay: 0
-    # largest accepted |q* - last valid q*| per joint and command [rad]; 0 disables the check; range [0.0, 10.0]
+    # largest |q* - measured q| per joint [rad]: larger steps are clamped to it and counted; 0 disables the clamp; range [0.0, 10.0]
     command.max_step: 0.1
-    # throttle of the bad-command warning [s]; range [0.0, 60.0]
+    # throttle of the warnings, per kind (rejection, clamp, missed deadline, late command, overrun, ...) [s]; range [0.0, 60.0]
     command.warning_period: 1.0
     # publish (noisy) joint velocities in /joint_states; off like a real encoder
     joint_states.publish_velocities: false
@@ -89,3 +97,5 @@ sim_bridge:
     executor: "events"
     # publish ground truth every N control periods; range [1, 1000]
     ground_truth.decimation: 1
+    # period of the /diagnostics status (counters) [s]; 0: none; range [0.0, 60.0]
+    diagnostics.period: 1.0

@@ -22,12 +22,15 @@ class SimulatorConfigurationError(SimulatorError):
 
 
 class CommandRejected(SimulatorError):
-    """A joint command was refused; the simulator keeps the last valid one.
+    """A joint command was refused as a whole; the simulator keeps the last valid one.
 
     Attributes:
-        reason: short text naming the problem (unknown joint, NaN, step too large, ...).
+        reason: short text naming the problem (unknown joint, NaN, wrong length, ...).
+        kind: the class of the problem, one of ``command_guard.REJECTION_KINDS``
+            (``no_names``, ``unknown_name``, ``repeated_name``, ``length``, ``non_finite``).
     """
 
-    def __init__(self, reason: str):
+    def __init__(self, reason: str, kind: str = "invalid"):
         self.reason = reason
+        self.kind = kind
         super().__init__(reason)

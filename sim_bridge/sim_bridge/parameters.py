@@ -88,6 +88,17 @@ PARAMETERS: tuple[Param, ...] = (
           0.0, 60.0),
     Param("lockstep.wait_for_first_command", True,
           "lockstep: before any command arrived, re-publish state 0 instead of timing out"),
+    Param("realtime.pacing", "thread", "realtime: where the wall-clock schedule runs: thread "
+          "(a dedicated pacing thread; publishes from it) or executor (a timer at the physics "
+          "rate on the node's executor)", choices=("thread", "executor")),
+    Param("realtime.late_wait", 0.004, "realtime: how long a period waits after its deadline "
+          "for a late command, doing its physics steps in real time meanwhile [s]; cut to "
+          "physics_rate/control_rate - 1 physics steps; 0: never wait", 0.0, 1.0),
+    Param("realtime.max_extrapolation", 0.01, "realtime: how long after its nominal time a "
+          "command is extrapolated along its qd* (q* + qd* t) in a late period; held "
+          "(qd* = 0) after that [s]", 0.0, 1.0),
+    Param("realtime.resync_periods", 40, "realtime: lateness in control periods beyond which "
+          "the schedule is moved to now instead of catching up (a resync, counted)", 1, 100000),
     # servos
     Param("servo.legs.joints", ["*_HIP_*", "*_KNEE", "*_ANKLE_*", "WAIST_*"],
           "shell patterns of the joints of the leg group (the rest is upper_body)"),
@@ -102,9 +113,10 @@ PARAMETERS: tuple[Param, ...] = (
     Param("actuation_delay", 0, "extra control periods between a command and its "
           "application (1: the one-period delay of a real robot's servo bus)", 0, 10),
     # commands
-    Param("command.max_step", 0.1, "largest accepted |q* - last valid q*| per joint and "
-          "command [rad]; 0 disables the check", 0.0, 10.0),
-    Param("command.warning_period", 1.0, "throttle of the bad-command warning [s]", 0.0, 60.0),
+    Param("command.max_step", 0.1, "largest |q* - measured q| per joint [rad]: larger steps "
+          "are clamped to it and counted; 0 disables the clamp", 0.0, 10.0),
+    Param("command.warning_period", 1.0, "throttle of the warnings, per kind (rejection, "
+          "clamp, missed deadline, late command, overrun, ...) [s]", 0.0, 60.0),
     # sensors
     Param("joint_states.publish_velocities", False,
           "publish (noisy) joint velocities in /joint_states; off like a real encoder"),
@@ -143,6 +155,8 @@ PARAMETERS: tuple[Param, ...] = (
     # outputs
     Param("ground_truth.decimation", 1, "publish ground truth every N control periods",
           1, 1000),
+    Param("diagnostics.period", 1.0, "period of the /diagnostics status (counters) [s]; "
+          "0: none", 0.0, 60.0),
 )
 
 PARAMETER_TABLE: dict[str, Param] = {p.name: p for p in PARAMETERS}

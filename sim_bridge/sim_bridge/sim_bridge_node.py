@@ -1,24 +1,25 @@
-"""The sim_bridge node: the simulated robot's drivers over ROS 2.
+"""The sim_bridge node: the simulated robot's drivers over ROS 2, thin over the library.
 
 Publishes, at the control rate, what a position-controlled humanoid's drivers publish
 (``joint_states``: encoders, ``imu``, ``/clock``) plus ground truth for evaluation
-(``sim/ground_truth/base``, ``sim/ground_truth/joints``), and applies ``joint_commands``.
-
-Lockstep (event-driven, never blocks a callback): state k is published and the node returns;
-the command stamped with state k's stamp advances the simulation one control period and state
-k+1 is published. A wall-clock watchdog holds the last command and counts a missed deadline
-when no answer came within ``lockstep.timeout``. Real time: a wall timer at the control rate
-advances; the latest valid command applies and a state without its answer by the next tick is a
-missed deadline.
+(``sim/ground_truth/base``, ``sim/ground_truth/joints``) and its counters on ``/diagnostics``,
+and applies ``joint_commands``. When to advance is the driver's business
+(``sim_bridge.lockstep_driver``: on the answer, with a wall-clock watchdog;
+``sim_bridge.realtime_driver``: on an absolute wall-clock schedule, in a dedicated pacing thread
+or on a timer of the executor, late commands applied when they arrive); what a command may do is
+the command guard's (``sim_bridge.command_guard``). The node declares parameters, converts
+messages and delegates.
 """
 
 import array
 import sys
+import threading
 import time
 
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -33,8 +34,12 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import SetBool, Trigger
 
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
-from sim_bridge.errors import CommandRejected, SimulatorConfigurationError, SimulatorError
+from sim_bridge.diagnostics import DiagnosticWindow, Throttle
+from sim_bridge.driver import TimedCommand
+from sim_bridge.errors import SimulatorConfigurationError, SimulatorError
+from sim_bridge.lockstep_driver import LockstepDriver
 from sim_bridge.parameters import PARAMETERS, load_robot, simulator_config, validate
+from sim_bridge.realtime_driver import RealtimeDriver
 from sim_bridge.simulator import Simulator
 
 #: Re-publication period of state 0 while waiting for a first command (lockstep) [s].
@@ -64,14 +69,17 @@ def _as_bytes_array(values: np.ndarray) -> array.array:
 class SimBridgeNode(Node):
     """MuJoCo robot as a ROS 2 node (see the module docstring).
 
-    Attributes (counters, for tests and diagnostics):
-        steps: control periods advanced since start (cumulative over resets).
+    Attributes (counters, for tests and diagnostics; cumulative over resets):
+        steps: control periods advanced.
         missed_deadlines: periods advanced without the answering command.
-        commands_accepted: valid commands applied.
-        rejected_commands: commands refused (bad names/lengths/values/steps).
+        late_commands: answers that arrived after their deadline (real time).
+        commands_accepted: valid commands applied (clamped or not).
+        rejected_commands: commands refused as a whole (bad names/lengths/values).
+        clamped_commands: clamps by kind (position_limit, velocity_limit, step).
         stale_commands: commands whose stamp answers no pending state (ignored).
         last_rejection: reason of the last refused command.
         paused: whether the simulation is paused.
+        driver: the lockstep or real-time driver (its counters, and the pacer in real time).
 
     Raises:
         SimulatorConfigurationError: a bad parameter (message names it and its range).
@@ -80,11 +88,25 @@ class SimBridgeNode(Node):
 
     def __init__(self, node_name: str = "sim_bridge", **kwargs):
         super().__init__(node_name, **kwargs)
+        self._stop = threading.Event()
+        self._thread = None
         try:
             self._setup()
         except Exception:
             self.destroy_node()
             raise
+
+    # ------------------------------------------------------------------ counters
+    steps = property(lambda self: self.driver.counters.steps)
+    missed_deadlines = property(lambda self: self.driver.counters.missed_deadlines)
+    late_commands = property(lambda self: self.driver.counters.late_commands)
+    commands_accepted = property(lambda self: self.driver.counters.commands_accepted)
+    stale_commands = property(lambda self: self.driver.counters.stale_commands)
+    resets = property(lambda self: self.driver.counters.resets)
+    rejected_commands = property(lambda self: self.sim.guard.total_rejected())
+    clamped_commands = property(lambda self: dict(self.sim.guard.clamped))
+    last_rejection = property(lambda self: self.sim.guard.last_rejection)
+    paused = property(lambda self: self.driver.paused)
 
     # ------------------------------------------------------------------ set-up
     def _declare_parameters(self) -> dict:
@@ -107,25 +129,10 @@ class SimBridgeNode(Node):
         self.sim = Simulator(robot, simulator_config(p, robot.joint_names))
         self.joint_names = list(self.sim.joint_names)
         self.lockstep = p["mode"] == "lockstep"
-        self.timeout = p["lockstep.timeout"]
-        self.wait_for_first_command = p["lockstep.wait_for_first_command"]
         self.publish_velocities = p["joint_states.publish_velocities"]
         self.gt_decimation = p["ground_truth.decimation"]
-        self.warning_period = p["command.warning_period"]
-
-        self.steps = 0
-        self.missed_deadlines = 0
-        self.commands_accepted = 0
-        self.rejected_commands = 0
-        self.stale_commands = 0
-        self.resets = 0
-        self.last_rejection = ""
-        self.paused = False
-        self._controller_seen = False
-        self._answered = False  # the pending state k got its command
-        self._last_publish = 0.0
-        self._last_command_stamp = -1  # real time: stamp of the latest command
-        self._index_cache: dict[tuple, np.ndarray | None] = {tuple(self.joint_names): None}
+        self._throttle = Throttle(p["command.warning_period"])
+        self._lock = threading.Lock()
 
         qos = QoSProfile(depth=10)
         self._pub_js = self.create_publisher(JointState, "joint_states", qos)
@@ -133,23 +140,52 @@ class SimBridgeNode(Node):
         self._pub_clock = self.create_publisher(Clock, "/clock", qos)
         self._pub_gt_base = self.create_publisher(Odometry, "sim/ground_truth/base", qos)
         self._pub_gt_joints = self.create_publisher(JointState, "sim/ground_truth/joints", qos)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
         self.create_subscription(JointState, "joint_commands", self._on_command, qos)
         self.create_service(Trigger, "sim/reset", self._on_reset)
         self.create_service(SetBool, "sim/pause", self._on_pause)
         self._build_messages(robot)
 
+        pacing = ""
         if self.lockstep:
-            period = _WAITING_REPUBLISH if self.timeout == 0 else min(
-                _WAITING_REPUBLISH, self.timeout / 4)
-            self._drive_timer = self.create_timer(period, self._on_watchdog)
+            timeout = p["lockstep.timeout"]
+            self.driver = LockstepDriver(
+                self.sim, self._publish_state, self._republish_state, time.monotonic, timeout,
+                p["lockstep.wait_for_first_command"], _WAITING_REPUBLISH, self._on_event)
+            period = _WAITING_REPUBLISH if timeout == 0 else min(_WAITING_REPUBLISH, timeout / 4)
+            self._drive_timer = self.create_timer(period, self._on_timer)
         else:
-            self._drive_timer = self.create_timer(self.sim.control_period, self._on_tick)
+            pacing = p["realtime.pacing"]
+            self.driver = RealtimeDriver(
+                self.sim, self._publish_state, time.monotonic, p["realtime.resync_periods"],
+                p["realtime.max_extrapolation"], p["realtime.late_wait"],
+                on_event=self._on_event)
+            if pacing == "executor":
+                self._drive_timer = self.create_timer(self.sim.timestep, self._on_timer)
+        self._diagnostics = DiagnosticWindow(self.driver, time.monotonic(), pacing)
+        if p["diagnostics.period"] > 0:
+            self.create_timer(p["diagnostics.period"], self._on_diagnostics)
         self.get_logger().info(
             f"{len(self.joint_names)} joints, {self.sim.model.nbody - 1} bodies, "
             f"mass {float(np.sum(self.sim.model.body_mass)):.3f} kg; "
-            f"{p['mode']} at {p['control_rate']:g} Hz (physics {p['physics_rate']:g} Hz); "
+            f"{p['mode']}{f' ({pacing} pacing)' if pacing else ''} at "
+            f"{p['control_rate']:g} Hz (physics {p['physics_rate']:g} Hz); "
             f"state 0 at t={self.sim.time:.3f} s")
-        self._publish_state()
+        self.driver.start()
+        if pacing == "thread":
+            self._thread = threading.Thread(
+                target=self.driver.run, args=(self._stop, self._lock, self._on_pacing_error),
+                name="sim_bridge_pacing", daemon=True)
+            self._thread.start()
+
+    def destroy_node(self):
+        """Stop the pacing thread, then destroy the node."""
+        self._stop.set()
+        if self._thread is not None:
+            self.driver.wake.set()
+            self._thread.join(timeout=5.0)
+            self._thread = None
+        return super().destroy_node()
 
     def _build_messages(self, robot) -> None:
         n = self.sim.config.noise
@@ -194,8 +230,6 @@ class SimBridgeNode(Node):
         m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = a.tolist()
         self._clock_msg.clock = stamp
         # what the controller waits for goes out first; the rest overlaps with its work
-        self._answered = False
-        self._last_publish = time.monotonic()
         self._pub_js.publish(js)
         self._pub_imu.publish(m)
         self._pub_clock.publish(self._clock_msg)
@@ -221,100 +255,64 @@ class SimBridgeNode(Node):
         self._pub_gt_joints.publish(j)
 
     def _republish_state(self) -> None:
-        self._last_publish = time.monotonic()
         self._pub_js.publish(self._js)
         self._pub_imu.publish(self._imu)
         self._pub_clock.publish(self._clock_msg)
 
-    def _advance(self) -> None:
-        self.sim.advance()
-        self.steps += 1
-        self._publish_state()
-
     # ------------------------------------------------------------------ commands
-    def _accept(self, msg: JointState) -> None:
-        try:
-            key = tuple(msg.name)
-            if key in self._index_cache:
-                index = self._index_cache[key]
-            else:
-                if not key:
-                    raise CommandRejected("no joint names (commands are matched by name)")
-                index = self.sim.joint_map(key)
-                if len(self._index_cache) < 64:
-                    self._index_cache[key] = index
-            self.sim.set_command(np.asarray(msg.position), np.asarray(msg.velocity), index)
-            self.commands_accepted += 1
-        except CommandRejected as exc:
-            self.rejected_commands += 1
-            self.last_rejection = exc.reason
-            self.get_logger().warning(
-                f"rejected joint_commands: {exc.reason}; holding the last valid command "
-                f"({self.rejected_commands} rejected so far)",
-                throttle_duration_sec=self.warning_period)
-
     def _on_command(self, msg: JointState) -> None:
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        if not self.lockstep:
-            self._controller_seen = True
-            self._accept(msg)
-            self._last_command_stamp = stamp
+        command = TimedCommand(tuple(msg.name), np.array(msg.position, dtype=float),
+                               np.array(msg.velocity, dtype=float), stamp, time.monotonic())
+        if self._thread is not None:
+            self.driver.submit(command)  # the pacing thread takes it
             return
-        if stamp != self.sim.time_ns or self._answered:
-            self.stale_commands += 1
-            return
-        self._controller_seen = True
-        self._answered = True
-        self._accept(msg)
-        if not self.paused:
-            self._advance()
+        with self._lock:
+            self.driver.submit(command)
+            if not self.lockstep:
+                self.driver.poll(time.monotonic())  # a late command acts now
 
     # ------------------------------------------------------------------ timers
-    def _on_watchdog(self) -> None:
-        if self.paused:
-            return
-        waited = time.monotonic() - self._last_publish
-        if not self._controller_seen and self.wait_for_first_command:
-            if waited >= _WAITING_REPUBLISH:
-                self._republish_state()
-            return
-        if self.timeout > 0 and waited >= self.timeout:
-            self.missed_deadlines += 1
-            self.get_logger().warning(
-                f"no joint_commands for t={self.sim.time:.3f} s within {self.timeout:g} s: "
-                f"holding the last command ({self.missed_deadlines} missed deadlines)",
-                throttle_duration_sec=self.warning_period)
-            self._advance()
+    def _on_timer(self) -> None:
+        if not self.context.ok():
+            return  # shutting down
+        with self._lock:
+            self.driver.poll(time.monotonic())
 
-    def _on_tick(self) -> None:
-        if self.paused:
-            return
-        if self._controller_seen and self._last_command_stamp != self.sim.time_ns:
-            self.missed_deadlines += 1
-        self._advance()
+    def _on_event(self, kind: str, text: str) -> None:
+        if self._throttle.ready(kind, time.monotonic()):
+            self.get_logger().warning(text)
+
+    def _on_pacing_error(self, exc: Exception) -> None:
+        if self.context.ok():
+            self.get_logger().error(f"pacing thread: {type(exc).__name__}: {exc}",
+                                    throttle_duration_sec=1.0)
+        else:
+            self._stop.set()  # shutting down
+
+    def _on_diagnostics(self) -> None:
+        report = self._diagnostics.report(time.monotonic())
+        status = DiagnosticStatus(level=bytes([report.level]), name="sim_bridge: simulator",
+                                  message=report.message, hardware_id="mujoco")
+        status.values = [KeyValue(key=k, value=v) for k, v in report.values]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._pub_diag.publish(msg)
 
     # ------------------------------------------------------------------ services
     def _on_reset(self, request, response):
         del request
-        self.sim.reset()
-        self.resets += 1
-        self._last_command_stamp = -1
+        with self._lock:
+            response.message = self.driver.reset()
         response.success = True
-        response.message = f"reset to the initial posture; state 0 at t={self.sim.time:.3f} s"
         self.get_logger().info(response.message)
-        self._publish_state()
         return response
 
     def _on_pause(self, request, response):
-        was = self.paused
-        self.paused = bool(request.data)
+        with self._lock:
+            self.driver.set_paused(bool(request.data))
         response.success = True
         response.message = "paused" if self.paused else "running"
-        if was and not self.paused and self.lockstep:
-            if self._answered:
-                self._advance()  # the answer arrived while paused
-            else:
-                self._last_publish = time.monotonic()  # restart the deadline
         return response
 
 

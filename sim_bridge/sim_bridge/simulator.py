@@ -6,7 +6,16 @@ for ``physics_steps`` MuJoCo steps, during which every joint servo applies
 
 .. math:: \tau = \mathrm{clip}(k_p (q^* - q) + k_v (\dot q^* - \dot q),\ \pm\tau_{max})
 
-at every physics step. The sensors are read at the end of the period, as a real robot's drivers
+at every physics step. A joint whose command was not renewed for the period is held at its q*
+with :math:`\dot q^* = 0` (a servo whose set-point stream stopped holds position; a held qd*
+would keep pushing the joint away). :meth:`Simulator.substep` advances one physics step under a
+reference the caller computes (the real-time driver's late commands and extrapolation).
+
+Commands go through a :class:`~sim_bridge.command_guard.CommandGuard` (position and velocity
+limits of the URDF, largest step from the *measured* joint position): malformed commands are
+rejected, the rest clamped and counted.
+
+The sensors are read at the end of the period, as a real robot's drivers
 would sample them: quantized noisy encoders (no velocity unless asked for), an IMU (orientation,
 gyro, accelerometer with white noise). Ground truth (true base and joints) is separate and meant
 for evaluation only.
@@ -22,7 +31,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from sim_bridge.errors import CommandRejected, SimulatorConfigurationError
+from sim_bridge.command_guard import CommandGuard, GuardedCommand
+from sim_bridge.errors import SimulatorConfigurationError, SimulatorError
 from sim_bridge.mujoco_model import AnkleCompliance, ModelOptions, build_mujoco_model
 
 
@@ -60,7 +70,8 @@ class SimulatorConfig:
         initial_posture: joint positions in [rad] by name; joints not listed at 0.
         settle_time: sim time in [s] spent holding the initial posture before state 0.
         actuation_delay: control periods between a command's arrival and its application.
-        max_command_step: largest accepted |q*_new - q*_last| per joint in [rad] (0: no check).
+        max_command_step: largest |q* - q_measured| per joint in [rad]; larger steps are
+            clamped (0: no clamp).
         noise: sensor flaws.
         seed: seed of the noise generator (None: from the OS).
         foot_joints: joints whose child bodies are the feet.
@@ -210,10 +221,16 @@ class Simulator:
         self._acc_adr = self.mj.imu_sensor_adr[2]
         self._rng = np.random.default_rng(config.seed)
         self._zero = np.zeros(self.n)
+        limits = robot.limits
+        self.guard = CommandGuard(self.joint_names, limits.q_min, limits.q_max, limits.v_max,
+                                  config.max_command_step)
+        self.timestep = timestep
         self.step_count = 0
+        self.substep_count = 0
         self.t0_ns = 0
         self.command_position = self.q_initial.copy()
         self.command_velocity = np.zeros(self.n)
+        self._fresh = np.zeros(self.n, dtype=bool)
         self._pipeline: deque = deque()
         self.reset()
 
@@ -244,6 +261,8 @@ class Simulator:
         mujoco.mj_forward(m, d)
         self.command_position = self.q_initial.copy()
         self.command_velocity = np.zeros(self.n)
+        self._fresh[:] = False
+        self.substep_count = 0
         self._pipeline = deque((self.command_position, self.command_velocity)
                                for _ in range(self.config.actuation_delay))
         self._apply(self.command_position, self.command_velocity)
@@ -260,82 +279,107 @@ class Simulator:
         return float(world[:, 2].min())
 
     # ------------------------------------------------------------------ commands
-    def joint_map(self, names: Sequence[str]) -> np.ndarray:
-        """Indices of ``names`` in the model joint order.
+    def joint_map(self, names: Sequence[str]) -> np.ndarray | None:
+        """Indices of ``names`` in the model joint order (None: all joints, model order).
 
         Raises:
-            CommandRejected: a name is unknown or repeated.
+            CommandRejected: no names, or a name is unknown or repeated.
         """
-        try:
-            idx = np.fromiter((self._index[nm] for nm in names), dtype=int, count=len(names))
-        except KeyError as exc:
-            raise CommandRejected(f"unknown joint name '{exc.args[0]}'") from None
-        if len(set(idx.tolist())) != len(idx):
-            raise CommandRejected("repeated joint names")
-        return idx
+        return self.guard.index(names)
+
+    def joint_positions(self) -> np.ndarray:
+        """True joint positions in [rad], shape (n,): what the guard measures steps from."""
+        return self.data.qpos[self._qadr]
 
     def set_command(self, position: np.ndarray, velocity: np.ndarray | None = None,
-                    index: np.ndarray | None = None) -> None:
-        """Validate and store a joint command; the last valid one is kept on rejection.
+                    index: np.ndarray | None = None) -> GuardedCommand:
+        """Validate, clamp and store a joint command; the last valid one is kept on rejection.
 
         Args:
             position: desired positions q* in [rad], for the joints in ``index``.
             velocity: desired velocities qd* in [rad/s] (same length), or None / empty for 0.
             index: model indices of the joints given (None: all joints, model order). Joints
-                not given keep their previous command.
+                not given keep their previous q* and are held (qd* = 0) in the next period.
+
+        Returns:
+            The command as stored (after the guard's clamps).
 
         Raises:
-            CommandRejected: wrong lengths, NaN/Inf, or a step larger than ``max_command_step``.
+            CommandRejected: wrong lengths or NaN/Inf (see ``CommandGuard``).
         """
-        position = np.asarray(position, dtype=float)
-        count = self.n if index is None else len(index)
-        if position.shape != (count,):
-            raise CommandRejected(f"position has {position.size} values for {count} joints")
-        if velocity is None or len(velocity) == 0:
-            velocity = self._zero[:count]
-        else:
-            velocity = np.asarray(velocity, dtype=float)
-            if velocity.shape != (count,):
-                raise CommandRejected(f"velocity has {velocity.size} values for {count} joints "
-                                      "(give none or one per name)")
-        if not np.isfinite(position).all():
-            bad = np.flatnonzero(~np.isfinite(position))[0]
-            raise CommandRejected(f"non-finite position for joint '{self._name(bad, index)}'")
-        if not np.isfinite(velocity).all():
-            bad = np.flatnonzero(~np.isfinite(velocity))[0]
-            raise CommandRejected(f"non-finite velocity for joint '{self._name(bad, index)}'")
-        previous = self.command_position if index is None else self.command_position[index]
-        limit = self.config.max_command_step
-        if limit > 0:
-            jump = np.abs(position - previous)
-            worst = int(np.argmax(jump))
-            if jump[worst] > limit:
-                raise CommandRejected(
-                    f"joint '{self._name(worst, index)}' jumps {jump[worst]:.4g} rad "
-                    f"(max_command_step {limit:.4g} rad)")
+        guarded = self.guard.check(position, velocity, index, self.joint_positions())
         q, qd = self.command_position.copy(), self.command_velocity.copy()
-        if index is None:
-            q[:], qd[:] = position, velocity
-        else:
-            q[index], qd[index] = position, velocity
+        sel = slice(None) if index is None else index
+        q[sel], qd[sel] = guarded.position, guarded.velocity
         self.command_position, self.command_velocity = q, qd
+        self._fresh[sel] = True
+        return guarded
 
-    def _name(self, i: int, index: np.ndarray | None) -> str:
-        return self.joint_names[i if index is None else int(index[i])]
+    def command(self, names: Sequence[str], position, velocity=None) -> GuardedCommand:
+        """:meth:`set_command` for a command that names its joints (a JointState)."""
+        return self.set_command(position, velocity, self.joint_map(names))
 
     def _apply(self, q: np.ndarray, qd: np.ndarray) -> None:
         self.data.ctrl[self._act] = q + self._kv_over_kp * qd
 
     # ------------------------------------------------------------------ stepping
     def advance(self) -> None:
-        """Advance one control period under the command in effect (after the delay)."""
-        cmd = (self.command_position, self.command_velocity)
+        """Advance one control period under the command in effect (after the delay).
+
+        Joints whose command was not renewed since the last period are held: their q* with
+        qd* = 0.
+
+        Raises:
+            SimulatorError: the current period was partly advanced by :meth:`substep`.
+        """
+        if self.substep_count:
+            raise SimulatorError(f"advance() in the middle of a period ({self.substep_count} "
+                                 f"of {self.physics_steps} physics steps done)")
+        velocity = self.command_velocity
+        if not self._fresh.all():
+            velocity = np.where(self._fresh, velocity, 0.0)
+        cmd = (self.command_position, velocity)
         if self._pipeline:
             self._pipeline.append(cmd)
             cmd = self._pipeline.popleft()
         self._apply(*cmd)
         mujoco.mj_step(self.model, self.data, self.physics_steps)
         self.step_count += 1
+        self._fresh[:] = False
+
+    def substep(self, position: np.ndarray, velocity: np.ndarray) -> bool:
+        """Advance one physics step under the servo reference (q*, qd*) given.
+
+        The caller computes the reference (the real-time driver extrapolates late commands);
+        the stored command and the actuation delay are not used. The last physics step of a
+        period completes it (``step_count`` + 1, ``time_ns`` moves to the next state).
+
+        Args:
+            position: servo reference q* of every joint in [rad], shape (n,).
+            velocity: servo reference qd* of every joint in [rad/s], shape (n,).
+
+        Returns:
+            Whether this step completed the control period.
+
+        Raises:
+            SimulatorError: with an actuation delay (its pipeline works on whole periods).
+        """
+        if self._pipeline:
+            raise SimulatorError("substep() with an actuation delay; use advance()")
+        self._apply(position, velocity)
+        mujoco.mj_step(self.model, self.data)
+        self.substep_count += 1
+        if self.substep_count < self.physics_steps:
+            return False
+        self.substep_count = 0
+        self.step_count += 1
+        self._fresh[:] = False
+        return True
+
+    @property
+    def substep_time(self) -> float:
+        """Sim time at the start of the next physics step in [s]."""
+        return self.time + self.substep_count * self.timestep
 
     # ------------------------------------------------------------------ sensors
     def read_joints(self, with_velocity: bool = False) -> JointReading:

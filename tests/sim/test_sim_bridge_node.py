@@ -94,9 +94,8 @@ def test_bad_commands_rejected_while_the_sim_keeps_running(ros_context, executor
             c, "position", [float("nan")] + list(c.position[1:]))),
         6: ("non-finite velocity", lambda c: setattr(
             c, "velocity", [float("inf")] * len(c.name))),
-        7: ("jumps 0.5 rad", lambda c: setattr(
-            c, "position", [c.position[0] + 0.5] + list(c.position[1:]))),
         8: ("velocity has 3 values", lambda c: setattr(c, "velocity", [0.0] * 3)),
+        9: ("no joint names", lambda c: setattr(c, "name", [])),
     }
     reasons = {}
 
@@ -112,6 +111,8 @@ def test_bad_commands_rejected_while_the_sim_keeps_running(ros_context, executor
         reasons[k] = sim.last_rejection
     assert spin_until(executor, lambda: sim.steps >= 40, timeout=20.0)
     assert sim.rejected_commands == len(bad)
+    assert sim.sim.guard.rejected == {"no_names": 1, "unknown_name": 1, "repeated_name": 0,
+                                      "length": 2, "non_finite": 2}
     for k, (text, _) in bad.items():
         assert text in reasons[k]
     np.testing.assert_array_equal(sim.sim.command_position, sim.sim.q_initial)  # held
@@ -187,16 +188,146 @@ def test_pause_and_reset_services(ros_context, executor):
     assert sim.missed_deadlines == 0
 
 
-def test_realtime_mode_is_paced_by_the_wall_clock(ros_context, executor):
+@pytest.mark.parametrize("pacing", ["thread", "executor"])
+def test_realtime_mode_is_paced_by_the_wall_clock(ros_context, executor, pacing):
     import time
 
-    sim = _node(ros_context, executor, mode="realtime")
+    sim = _node(ros_context, executor, mode="realtime", **{"realtime.pacing": pacing})
     Controller(ros_context, executor, sim.sim.q_initial, sim.joint_names)
     start = time.monotonic()
     assert spin_until(executor, lambda: sim.steps >= 100, timeout=10.0)
     elapsed = time.monotonic() - start
     assert elapsed > 0.4  # 100 periods of 5 ms: not faster than the wall clock
     assert sim.commands_accepted > 50
+    # never ahead of the wall clock: period k is done only once its deadline has passed
+    assert sim.driver.pacer.ratio(time.monotonic()) <= 1.0
+    assert sim.stale_commands == 0 and sim.rejected_commands == 0
+
+
+def test_the_pacing_thread_keeps_time_while_the_executor_is_blocked(ros_context, executor):
+    import time
+
+    sim = _node(ros_context, executor, mode="realtime")
+    blocked = {}
+
+    def make(cmd, k):
+        if k == 40:  # a controller cycle stuck for 0.3 s (sleeping: the GIL is free)
+            blocked["steps"] = sim.steps
+            time.sleep(0.3)
+            blocked["after"] = sim.steps
+        return cmd
+
+    Controller(ros_context, executor, sim.sim.q_initial, sim.joint_names, make=make)
+    assert spin_until(executor, lambda: sim.steps >= 120, timeout=20.0)
+    advanced = blocked["after"] - blocked["steps"]
+    print(f"{advanced} periods advanced while the executor was blocked for 60; "
+          f"missed {sim.missed_deadlines}, late {sim.late_commands}")
+    # the old executor timer advanced none; the margin is for a loaded 2-core machine
+    assert advanced >= 20
+    assert sim.missed_deadlines >= advanced - 2  # and they were not answered: missed, counted
+
+
+def test_partial_and_reordered_commands_are_clamped_from_the_measured_position(
+        ros_context, executor):
+    elbow = "R_ELBOW_P"
+
+    def make(cmd, k):
+        names = list(cmd.name)
+        if k == 3:  # every joint, in reverse order, the elbow 0.5 rad from where it is
+            order = names[::-1]
+            position = [cmd.position[names.index(n)] for n in order]
+            position[order.index(elbow)] += 0.5
+            cmd.name, cmd.position = order, position
+        elif k == 6:  # the elbow and a knee only, the elbow 0.5 rad off the other way
+            cmd.name = [elbow, "L_KNEE"]
+            cmd.position = [cmd.position[names.index(elbow)] - 0.5,
+                            cmd.position[names.index("L_KNEE")]]
+        return cmd
+
+    sim = _node(ros_context, executor, **{"lockstep.timeout": 2.0})
+    j = sim.joint_names.index(elbow)
+    Controller(ros_context, executor, sim.sim.q_initial, sim.joint_names, make=make)
+    seen = {}
+    for k in (3, 6):
+        assert spin_until(executor, lambda k=k: sim.steps >= k, timeout=20.0)
+        measured = sim.sim.joint_positions()[j]  # state k: what the guard measured from
+        assert spin_until(executor, lambda k=k: sim.steps > k, timeout=20.0)
+        seen[k] = (sim.sim.command_position[j] - measured, sim.sim.guard.last_clamp)
+    assert spin_until(executor, lambda: sim.steps >= 20, timeout=20.0)
+    assert seen[3][0] == pytest.approx(0.1) and seen[6][0] == pytest.approx(-0.1)
+    assert f"joint '{elbow}'" in seen[3][1] and "from the measured position" in seen[6][1]
+    assert sim.rejected_commands == 0 and sim.clamped_commands["step"] == 2
+    assert sim.commands_accepted == sim.steps
+
+
+def test_diagnostics_publish_the_counters(ros_context, executor):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    def make(cmd, k):
+        if k == 3:
+            cmd.position = [float("nan")] + list(cmd.position[1:])
+        elif k == 5:
+            cmd.velocity = [1000.0] * len(cmd.name)
+        return cmd
+
+    sim = _node(ros_context, executor, **{"lockstep.timeout": 2.0, "diagnostics.period": 0.2})
+    ctl = Controller(ros_context, executor, sim.sim.q_initial, sim.joint_names, make=make)
+    reports = []
+    ctl.node.create_subscription(DiagnosticArray, "/diagnostics", reports.append, 10)
+
+    def values():
+        return {kv.key: kv.value for kv in reports[-1].status[0].values} if reports else {}
+
+    assert spin_until(executor, lambda: values().get("clamped.velocity_limit") == "1",
+                      timeout=20.0)
+    status = reports[-1].status[0]
+    v = values()
+    assert status.name == "sim_bridge: simulator" and v["mode"] == "lockstep"
+    assert v["rejected.non_finite"] == "1" and v["rejected_commands"] == "1"
+    assert int(v["steps"]) > 5 and float(v["pacing_ratio"]) > 0
+    for key in ("missed_deadlines", "late_commands", "overruns", "resyncs", "resets",
+                "clamped.step", "clamped.position_limit", "rejected.unknown_name",
+                "pacing_ratio_total", "stale_commands"):
+        assert key in v
+    assert any(r.status[0].level == DiagnosticStatus.WARN for r in reports)
+    assert spin_until(executor, lambda: reports[-1].status[0].level == DiagnosticStatus.OK,
+                      timeout=5.0)  # a window without new trouble
+
+
+def test_realtime_pause_reset_and_late_commands(ros_context, executor):
+    import time
+
+    sim = _node(ros_context, executor, mode="realtime")
+
+    def make(cmd, k):
+        if k % 10 == 5:
+            time.sleep(0.0065)  # answers 1.5 ms after the deadline, within the late wait
+        return cmd
+
+    ctl = Controller(ros_context, executor, sim.sim.q_initial, sim.joint_names, make=make)
+    client_pause = ctl.node.create_client(SetBool, "sim/pause")
+    client_reset = ctl.node.create_client(Trigger, "sim/reset")
+
+    def call(client, request):
+        assert spin_until(executor, client.service_is_ready, timeout=10.0)
+        future = client.call_async(request)
+        assert spin_until(executor, future.done, timeout=10.0)
+        return future.result()
+
+    assert spin_until(executor, lambda: sim.steps >= 100, timeout=20.0)
+    print(f"late {sim.late_commands}, missed {sim.missed_deadlines} of 10 slow answers")
+    assert sim.late_commands >= 3  # counted (late answers are applied; see the driver tests)
+    assert call(client_pause, SetBool.Request(data=True)).success
+    frozen = sim.steps
+    spin_until(executor, lambda: False, timeout=0.3)
+    assert sim.steps <= frozen + 1 and sim.paused
+    assert call(client_pause, SetBool.Request(data=False)).message == "running"
+    assert spin_until(executor, lambda: sim.steps >= frozen + 20, timeout=20.0)
+    before = len(ctl.states)
+    assert call(client_reset, Trigger.Request()).success
+    assert spin_until(executor, lambda: len(ctl.states) > before + 5, timeout=20.0)
+    assert sim.resets == 1
+    assert any(_stamp_ns(m) == 1_000_000_000 for m in ctl.states[before:])  # time restarted
 
 
 def test_bad_parameter_fails_at_start_naming_it(ros_context):

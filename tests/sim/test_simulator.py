@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim_bridge.errors import CommandRejected, SimulatorConfigurationError
+from sim_bridge.errors import CommandRejected, SimulatorConfigurationError, SimulatorError
 from sim_bridge.mujoco_model import AnkleCompliance
 from sim_bridge.simulator import SensorNoise, Simulator, SimulatorConfig
 
@@ -140,12 +140,13 @@ def test_bad_commands_are_rejected_and_the_last_valid_one_is_held(robot, gains):
             np.where(np.arange(32) == 1, np.nan, good)),
         "non-finite velocity for joint 'WAIST_Y'": lambda: sim.set_command(
             good, np.where(np.arange(32) == 12, np.inf, 0.0)),
-        "joint 'L_KNEE' jumps 0.2 rad": lambda: sim.set_command(good + 0.2 * (np.arange(32) == 3)),
     }
     for reason, call in cases.items():
         with pytest.raises(CommandRejected, match=reason):
             call()
         np.testing.assert_array_equal(sim.command_position, good)
+    assert sim.guard.rejected == {"no_names": 0, "unknown_name": 1, "repeated_name": 1,
+                                  "length": 2, "non_finite": 2}
     # a partial command by name changes only the joints it names
     idx = sim.joint_map(["R_ELBOW_P"])
     sim.set_command(np.array([good[28] - 0.05]), index=idx)
@@ -156,3 +157,85 @@ def test_bad_commands_are_rejected_and_the_last_valid_one_is_held(robot, gains):
 def test_inconsistent_rates_are_refused(robot, gains):
     with pytest.raises(SimulatorConfigurationError, match="control_rate"):
         _sim(robot, gains, control_rate=300.0)
+
+
+def _fallen(sim, z0):
+    gt = sim.ground_truth()
+    return z0 - gt.base_position[2] > 0.05 or _tilt(gt.base_orientation_xyzw) > np.radians(10)
+
+
+def test_a_drifting_reference_is_leashed_to_the_joint_not_frozen(robot, gains):
+    sim = _sim(robot, gains, max_command_step=0.1)
+    j = robot.joint_index("R_ELBOW_P")
+    target = sim.q_initial.copy()
+    clamped = []
+    for k in range(200):  # 1 s: the reference jumps 0.15 rad, then drifts on at 0.2 rad/s
+        target[j] = sim.q_initial[j] + 0.15 + 0.001 * k
+        out = sim.set_command(target)  # the old sim refused this and every later command
+        clamped.append(out.clamped)
+        assert abs(sim.command_position[j] - sim.ground_truth().position[j]) <= 0.1 + 1e-12
+        sim.advance()
+    error = target[j] - sim.ground_truth().position[j]
+    print(f"{sum(map(bool, clamped))} commands clamped; final tracking error {error:.4f} rad")
+    assert clamped[0] == ("step",) and sim.guard.total_rejected() == 0
+    assert abs(error) < 0.02  # the joint caught up with the reference: not frozen
+    assert sim.guard.clamped["step"] == sum(map(bool, clamped)) < 20
+
+
+@pytest.mark.parametrize("joints", ["all", "legs"])
+def test_one_command_at_1000_rad_s_does_not_knock_the_robot_over(robot, gains, joints):
+    sim = _sim(robot, gains)
+    z0 = sim.ground_truth().base_position[2]
+    qd = np.full(robot.n_joints, 1000.0)
+    if joints == "legs":
+        qd[12:] = 0.0
+    out = sim.set_command(sim.q_initial, qd)  # one message, then nothing: the sim holds it
+    worst = 0.0
+    for _ in range(400):  # 2 s
+        sim.advance()
+        gt = sim.ground_truth()
+        worst = max(worst, _tilt(gt.base_orientation_xyzw))
+        assert not _fallen(sim, z0)
+    print(f"max tilt {np.degrees(worst):.2f} deg")
+    assert "velocity_limit" in out.clamped
+    np.testing.assert_array_equal(np.abs(sim.command_velocity[qd > 0]),
+                                  robot.limits.v_max[qd > 0])
+
+
+def test_a_joint_without_a_new_command_is_held_without_velocity(robot, gains):
+    sim = _sim(robot, gains)
+    kv_over_kp = gains[1] / gains[0]
+    q_star, qd_star = sim.q_initial.copy(), np.full(robot.n_joints, 0.2)
+    sim.set_command(q_star, qd_star)
+    sim.advance()  # the period the command was for: feed-forward applied
+    np.testing.assert_allclose(sim.data.ctrl[sim.mj.actuator_ids], q_star + kv_over_kp * 0.2)
+    sim.advance()  # no new command: held at q*, qd* = 0
+    np.testing.assert_array_equal(sim.data.ctrl[sim.mj.actuator_ids], q_star)
+    idx = sim.joint_map(["L_ELBOW_P"])  # a partial command renews only the joint it names
+    sim.set_command(q_star[idx], np.array([0.3]), idx)
+    sim.advance()
+    ctrl = sim.data.ctrl[sim.mj.actuator_ids]
+    assert ctrl[idx[0]] == pytest.approx(q_star[idx[0]] + kv_over_kp[idx[0]] * 0.3)
+    np.testing.assert_array_equal(np.delete(ctrl, idx), np.delete(q_star, idx))
+
+
+def test_physics_steps_one_by_one_equal_a_whole_period(robot, gains):
+    a, b = _sim(robot, gains), _sim(robot, gains)
+    q = a.q_initial.copy()
+    q[robot.joint_index("L_SHOULDER_P")] -= 0.05
+    qd = np.full(robot.n_joints, 0.1)
+    for _ in range(3):
+        a.set_command(q, qd)
+        a.advance()
+        b.set_command(q, qd)
+        done = [b.substep(b.command_position, b.command_velocity) for _ in range(b.physics_steps)]
+        assert done == [False] * (b.physics_steps - 1) + [True]
+    assert a.time_ns == b.time_ns and a.step_count == b.step_count == 3
+    np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
+    np.testing.assert_array_equal(a.data.qvel, b.data.qvel)
+    b.substep(q, qd)
+    with pytest.raises(SimulatorError, match="middle of a period"):
+        b.advance()
+    delayed = _sim(robot, gains, actuation_delay=1)
+    with pytest.raises(SimulatorError, match="actuation delay"):
+        delayed.substep(q, qd)
