@@ -28,6 +28,9 @@ def config(eliminate_torque: bool, formulation: str) -> dict:
     return robot, {
         "dt": 0.005,
         "qp": {"eliminate_torque": eliminate_torque},
+        # this kinematic loop has no ground: its feet tilt with the base, which the estimator's
+        # IMU-against-feet check would flag every cycle (a path a standing robot never takes)
+        "estimator": {"imu_tilt_tolerance": 0.0},
         "tasks": {
             "posture": {"type": "posture", "kp": 10.0},
             "right_hand": {"type": "frame_position", "frame": "r_wrist", "kp": 50.0,
