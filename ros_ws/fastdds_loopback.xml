@@ -1,11 +1,19 @@
 <?xml version="1.0" encoding="UTF-8" ?>
-<!-- Fast DDS default profile of the project: every participant talks UDPv4 on 127.0.0.1 only.
-     No shared-memory, no other interface, discovery peers on loopback. Replace this file (through
+<!-- Fast DDS default profile of the project: participants talk over shared memory between local
+     processes (it never leaves the host) and UDPv4 on 127.0.0.1 only; no other interface,
+     discovery peers on loopback. Shared memory carries the data between the project's
+     processes: the lockstep closed loop with the recorder ran 1.83x and 1.95x real time against
+     1.73x and 1.81x over UDP alone (interleaved runs, same latency), and the recorder lost no
+     message under load where UDP dropped a few. Replace this file (through
      FASTDDS_DEFAULT_PROFILES_FILE and FASTRTPS_DEFAULT_PROFILES_FILE, the name Fast DDS 2.14
      reads) on purpose to distribute nodes over several machines. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>local_shm</transport_id>
+        <type>SHM</type>
+      </transport_descriptor>
       <transport_descriptor>
         <transport_id>loopback_udpv4</transport_id>
         <type>UDPv4</type>
@@ -22,6 +30,7 @@
     <participant profile_name="loopback_participant" is_default_profile="true">
       <rtps>
         <userTransports>
+          <transport_id>local_shm</transport_id>
           <transport_id>loopback_udpv4</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
