@@ -11,7 +11,6 @@ the command guard's (``sim_bridge.command_guard``). The node declares parameters
 messages and delegates.
 """
 
-import array
 import sys
 import threading
 import time
@@ -34,6 +33,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import SetBool, Trigger
 
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
+from controller_pkg.ros.joint_state_serializer import JointStateSerializer
 from sim_bridge.diagnostics import DiagnosticWindow, Throttle
 from sim_bridge.driver import TimedCommand
 from sim_bridge.errors import SimulatorConfigurationError, SimulatorError
@@ -58,12 +58,6 @@ def _descriptor(param) -> ParameterDescriptor:
         desc.integer_range = [IntegerRange(from_value=int(param.low), to_value=int(param.high),
                                            step=1)]
     return desc
-
-
-def _as_bytes_array(values: np.ndarray) -> array.array:
-    out = array.array("d")
-    out.frombytes(np.ascontiguousarray(values, dtype=float).tobytes())
-    return out
 
 
 class SimBridgeNode(Node):
@@ -189,8 +183,6 @@ class SimBridgeNode(Node):
 
     def _build_messages(self, robot) -> None:
         n = self.sim.config.noise
-        self._js = JointState()
-        self._js.name = list(self.joint_names)
         self._imu = Imu()
         self._imu.header.frame_id = robot.imu_frame
         cov = np.zeros(9)
@@ -203,8 +195,12 @@ class SimBridgeNode(Node):
         self._gt_base = Odometry()
         self._gt_base.header.frame_id = "world"
         self._gt_base.child_frame_id = self.sim.mj.root_body
-        self._gt_joints = JointState()
-        self._gt_joints.name = list(self.joint_names)
+        # fixed names: serialized from a CDR template (rclpy's conversion of 32 names costs
+        # more than the rest of the publication)
+        fields = ("position", "velocity") if self.publish_velocities else ("position",)
+        self._js_bytes = JointStateSerializer(self.joint_names, fields)
+        self._gt_bytes = JointStateSerializer(self.joint_names)
+        self._last_js = b""
 
     # ------------------------------------------------------------------ state publication
     def _publish_state(self) -> None:
@@ -214,11 +210,9 @@ class SimBridgeNode(Node):
         sec, nanosec = divmod(sim.time_ns, 1_000_000_000)
         stamp = Time(sec=sec, nanosec=nanosec)
         joints = sim.read_joints(self.publish_velocities)
-        js = self._js
-        js.header.stamp = stamp
-        js.position = _as_bytes_array(joints.position)
-        if joints.velocity is not None:
-            js.velocity = _as_bytes_array(joints.velocity)
+        arrays = (joints.position,) if joints.velocity is None else (joints.position,
+                                                                     joints.velocity)
+        js = self._last_js = self._js_bytes.serialize(sec, nanosec, *arrays)
         imu = sim.read_imu()
         m = self._imu
         m.header.stamp = stamp
@@ -246,16 +240,12 @@ class SimBridgeNode(Node):
          pose.orientation.w) = gt.base_orientation_xyzw.tolist()
         twist.linear.x, twist.linear.y, twist.linear.z = gt.base_linear_velocity.tolist()
         twist.angular.x, twist.angular.y, twist.angular.z = gt.base_angular_velocity.tolist()
-        j = self._gt_joints
-        j.header.stamp = stamp
-        j.position = _as_bytes_array(gt.position)
-        j.velocity = _as_bytes_array(gt.velocity)
-        j.effort = _as_bytes_array(gt.effort)
         self._pub_gt_base.publish(b)
-        self._pub_gt_joints.publish(j)
+        self._pub_gt_joints.publish(self._gt_bytes.serialize(
+            stamp.sec, stamp.nanosec, gt.position, gt.velocity, gt.effort))
 
     def _republish_state(self) -> None:
-        self._pub_js.publish(self._js)
+        self._pub_js.publish(self._last_js)
         self._pub_imu.publish(self._imu)
         self._pub_clock.publish(self._clock_msg)
 
