@@ -267,7 +267,7 @@ def test_meeting_bound_rows_keep_cycles_short(ros_context, executor):
     n0 = len(loop.truth.status)
     assert loop.run_for(1.0)
     times = [m.total_time_us for m in loop.truth.status[n0:]]
-    worst = max(times) * 1e-3
+    worst = max(times) * 1e-3  # [ms]
     s = status(loop)
     wire.check_commands()
     assert_up(loop, "bounds", "lower and upper rows crossed", f"worst cycle {worst:.1f} ms, "
@@ -277,7 +277,7 @@ def test_meeting_bound_rows_keep_cycles_short(ros_context, executor):
     # bound an infeasible cycle, re-initialisation included, to 2-15 ms (11 s without them),
     # not to dt; 64 ms was seen on a 2-core machine under a load of 5. The bound asserted
     # catches the uncapped solver; dt needs the relaxed fallback problem (issue 11).
-    assert worst < 0.2
+    assert worst < 200.0
 
 
 @pytest.mark.xfail(strict=True, reason="open: a hand target 1.2 m away still topples the "
