@@ -1,4 +1,8 @@
-"""Collision bodies: look-up, python-fcl distances and witness points against coal/Pinocchio."""
+"""Collision bodies: look-up, hull and mesh distances and witness points against coal/Pinocchio.
+
+Every pair at random configurations: test_collision_vs_coal.py; the distance engines:
+test_collision_engines.py.
+"""
 
 import coal
 import numpy as np
@@ -63,7 +67,7 @@ def test_same_joint_pair_is_refused(robot):
 
 @pytest.mark.parametrize("pair", PAIRS)
 def test_convex_distance_matches_coal(robot, pair):
-    """fcl.Convex hull distance and witness points equal coal's on the same hulls."""
+    """The pair's hull distance and witness points equal coal's on hulls built by Pinocchio."""
     q = _arms_in(robot)
     data, gdata = _placed(robot, q)
     bodies = CollisionBodies(robot, "convex")
@@ -88,7 +92,7 @@ def test_convex_distance_matches_coal(robot, pair):
 
 @pytest.mark.parametrize("pair", PAIRS[:2])
 def test_bvh_distance_matches_pinocchio_and_bounds_hull(robot, pair):
-    """fcl BVH mesh distance equals pin.computeDistance on the meshes; hulls underestimate."""
+    """The BVH mesh distance (python-fcl) equals pin.computeDistance; hulls underestimate."""
     q = _arms_in(robot)
     data, gdata = _placed(robot, q)
     cm = robot.collision_model.copy()
