@@ -67,9 +67,15 @@ def test_publish_time_is_source_time_and_log_time_is_sim_clock(kind, ros_context
         walls = []
         for k in range(N):
             sim = SIM_T0 + STEP * k
-            clock_pub.publish(Clock(clock=rclpy.time.Time(nanoseconds=sim).to_msg()))
-            assert spin_until(executor, lambda s=sim: recorder.clock_history.at(time.time_ns())
-                              == s, timeout=10.0), f"/clock {k} not seen"
+            # again until seen: the first may go out before the recorder's reader has matched
+            # the writer (the writer's count says only that the writer matched the reader)
+            for _ in range(20):
+                clock_pub.publish(Clock(clock=rclpy.time.Time(nanoseconds=sim).to_msg()))
+                if spin_until(executor, lambda s=sim: recorder.clock_history.at(time.time_ns())
+                              == s, timeout=0.5):
+                    break
+            else:
+                raise AssertionError(f"/clock {k} not seen")
             walls.append(time.time_ns())
             js_pub.publish(JointState(name=["a"], position=[float(k)]))
             assert spin_until(executor, lambda k=k: recorder.written >= k + 1, timeout=10.0)
