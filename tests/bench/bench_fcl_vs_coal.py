@@ -7,8 +7,8 @@ every pair of collision bodies on different joints (JVRC-1: 35 geometries, 553 p
 hulls) is queried by
 
 * ``reference``: coal on the same hulls, placed by Pinocchio (``updateGeometryPlacements``),
-  a fresh result per query, duality gap 1e-12 m, EPA 1e-12 m, 1000 GJK/EPA iterations (and
-  the fallback of ``controller_pkg.collision.coal_distance`` when coal fails, counted);
+  a fresh result per query, duality gap 1e-12 m, 1000 GJK iterations, EPA 1e-6 m (and the
+  fallback of ``controller_pkg.collision.coal_distance`` when coal fails, counted);
 * ``fcl``: python-fcl on the same hulls at the same placements (what the controller used
   before the engine choice of ``controller_pkg.collision.distance_query``);
 * ``controller``: the pair's own engine at the pair's own placements
@@ -16,10 +16,14 @@ hulls) is queried by
 
 For each engine and pair it prints the worst signed-distance error, the number of samples off
 by more than 1e-6 m, the worst error of the separation vector p2 - p1 (unique, unlike the
-witness points themselves on parallel features) and the worst witness-point difference. The
-worst disagreements are then adjudicated by solvers that share no code with either engine: a
-QP on the hull vertices (apart) and the separating-axis depth over face normals and
-edge-pair directions (penetrating). Timing is that of a shared machine: medians.
+witness points themselves on parallel features), the worst witness-point difference, and the
+worst optimality gap of the witness points apart (:meth:`CrossCheck.certificate`: a bound on
+the error that needs no other solver, so that a failure common to the controller and the
+reference, both coal, cannot hide). Penetrating, the controller is compared with python-fcl's
+EPA too (libccd, another implementation). The worst disagreements are then adjudicated by
+solvers that share no code with either engine: a QP on the hull vertices (apart) and the
+separating-axis depth over face normals and edge-pair directions (penetrating). Timing is that
+of a shared machine: medians.
 """
 
 import argparse
@@ -64,6 +68,8 @@ class EngineStats:
     witness: np.ndarray = field(init=False)
     sign_flips: np.ndarray = field(init=False)
     failures: np.ndarray = field(init=False)
+    gap: np.ndarray = field(init=False)
+    gap_count: np.ndarray = field(init=False)
     times: list = field(default_factory=list)
 
     def __post_init__(self):
@@ -74,6 +80,14 @@ class EngineStats:
         self.witness = np.zeros(self.n)
         self.sign_flips = np.zeros(self.n, dtype=int)
         self.failures = np.zeros(self.n, dtype=int)
+        self.gap = np.zeros(self.n)
+        self.gap_count = np.zeros(self.n, dtype=int)
+
+    def certified(self, sel, gap):
+        """Fold the certificate gaps (NaN: not apart) of one configuration in."""
+        apart = ~np.isnan(gap)
+        self.gap[sel[apart]] = np.maximum(self.gap[sel[apart]], gap[apart])
+        self.gap_count[sel[apart]] += gap[apart] > TOLERANCE
 
     def update(self, sel, config, ref, out):
         """Fold one configuration's results (d, p1, p2 arrays over ``sel``) in."""
@@ -103,6 +117,8 @@ class EngineStats:
         self.witness = np.maximum(self.witness, other.witness)
         self.sign_flips += other.sign_flips
         self.failures += other.failures
+        self.gap = np.maximum(self.gap, other.gap)
+        self.gap_count += other.gap_count
         self.times += other.times
 
 
@@ -132,9 +148,12 @@ class CrossCheck:
             self.geometry_model.addGeometryObject(
                 pin.GeometryObject(b.name, b.joint_id, b.placement, b.coal_geometry))
         self.geometry_data = pin.GeometryData(self.geometry_model)
-        self.request = distance_request(epa_tolerance=1e-12, gjk_max_iterations=1000,
-                                        epa_max_iterations=1000)
-        self.fallback = distance_request(1e-9, 1e-6)
+        self.request = distance_request(gjk_max_iterations=1000)
+        self.fallback = distance_request(1e-9, 1e-5)
+        self.pairs = np.array(self.index)
+        # penetrating samples where the controller and python-fcl's EPA (an independent
+        # implementation) differ by more than TOLERANCE: (configuration, pair, controller, fcl)
+        self.disagreements: list[tuple[int, int, float, float]] = []
         # queries answered by the fallback: [reference, controller] x [apart, penetrating]
         self.fallbacks = np.zeros((2, 2), dtype=int)
         self.run_fallbacks = self.fallbacks.copy()
@@ -157,7 +176,7 @@ class CrossCheck:
             i, j = index[k]
             res = coal.DistanceResult()
             d = coal.distance(geoms[i], tfs[i], geoms[j], tfs[j], request, res)
-            if not -1e300 < d < 1e300 or d == 0.0:  # GJK failed (see coal_distance.py)
+            if not -1e300 < d < 1e300 or d == 0.0:  # coal failed (see coal_distance.py)
                 res = coal.DistanceResult()
                 d = coal.distance(geoms[i], tfs[i], geoms[j], tfs[j], self.fallback, res)
                 self.fallbacks[0, int(d < 0.0)] += 1
@@ -200,18 +219,55 @@ class CrossCheck:
         stats = {e: EngineStats(n) for e in self.engines}
         samples, penetrating = np.zeros(n, dtype=int), np.zeros(n, dtype=int)
         fallbacks = self.fallbacks.copy()
+        self.disagreements = []
         for k in configs:
             sel = np.arange(k % stride, n, stride)
             poses = self.place(random_configuration(self.robot, seed, k))
+            world = [b.vertices @ H[:3, :3].T + H[:3, 3] for b, H in zip(self.bodies, poses,
+                                                                           strict=True)]
             ref = self.reference(poses, sel)
             samples[sel] += 1
-            penetrating[sel] += ref[0] < 0.0
+            pen = ref[0] < 0.0
+            penetrating[sel] += pen
+            outs = {}
             for e in self.engines:
-                out, dt = self.query(e, poses, sel)
-                stats[e].update(sel, k, ref, out)
+                outs[e], dt = self.query(e, poses, sel)
+                stats[e].update(sel, k, ref, outs[e])
+                stats[e].certified(sel, self.certificate(world, sel, outs[e]))
                 stats[e].times.append(dt)
+            if "controller" in outs and pen.any():
+                d_fcl = (outs["fcl"][0][pen] if "fcl" in outs
+                         else self.query("fcl", poses, sel[pen])[0][0])
+                d_ctl = outs["controller"][0][pen]
+                for m in np.flatnonzero(np.abs(d_ctl - d_fcl) > TOLERANCE):
+                    self.disagreements.append((k, int(sel[pen][m]), d_ctl[m], d_fcl[m]))
         self.run_fallbacks = self.fallbacks - fallbacks
         return stats, samples, penetrating
+
+    def certificate(self, world, sel, out) -> np.ndarray:
+        r"""Optimality gap of the witness points of the samples apart (NaN for the others).
+
+        With n = (p2 - p1)/|p2 - p1|, the plane of normal n separates the hulls by at least
+        :math:`L = \min_{y \in B_2} n^T y - \max_{x \in B_1} n^T x` (hull vertices in the
+        world), so :math:`L \le d \le \|p_2 - p_1\|` when p_i lies in hull i: the gap
+        :math:`\|p_2 - p_1\| - L` bounds the answer's error without another solver.
+        """
+        d, p1, p2 = out
+        diff = p2 - p1
+        norm = np.linalg.norm(diff, axis=1)
+        apart = (d > 0.0) & (norm > 1e-12)
+        n = np.zeros_like(diff)
+        n[apart] = diff[apart] / norm[apart, None]
+        first, second = self.pairs[sel, 0], self.pairs[sel, 1]
+        high, low = np.zeros(len(sel)), np.zeros(len(sel))
+        for b in np.unique(self.pairs[sel]):
+            rows = first == b
+            if rows.any():
+                high[rows] = (world[b] @ n[rows].T).max(axis=0)
+            rows = second == b
+            if rows.any():
+                low[rows] = (world[b] @ n[rows].T).min(axis=0)
+        return np.where(apart, norm - (low - high), np.nan)
 
     def world_vertices(self, poses, pair: int):
         """Hull vertices of both bodies of ``pair`` in the world frame."""
@@ -335,7 +391,7 @@ def _work(item):
     if _CHECK is None:
         _CHECK = CrossCheck(RobotModel.jvrc1())
     configs, seed = item
-    return *_CHECK.run(configs, seed), _CHECK.run_fallbacks
+    return *_CHECK.run(configs, seed), _CHECK.run_fallbacks, _CHECK.disagreements
 
 
 def main() -> None:
@@ -352,11 +408,12 @@ def main() -> None:
     check = CrossCheck(robot)
     t0 = time.perf_counter()
     chunks = [range(a, min(a + CHUNK, args.configs)) for a in range(0, args.configs, CHUNK)]
-    stats, samples, penetrating, fallbacks = None, 0, 0, 0
+    stats, samples, penetrating, fallbacks, disagreements = None, 0, 0, 0, []
     with multiprocessing.get_context("fork").Pool(args.jobs) as pool:
-        for done, (st, sa, pe, fb) in enumerate(
+        for done, (st, sa, pe, fb, dis) in enumerate(
                 pool.imap_unordered(_work, [(c, args.seed) for c in chunks]), start=1):
             fallbacks = fallbacks + fb
+            disagreements += dis
             if stats is None:
                 stats = st
             else:
@@ -377,13 +434,18 @@ def main() -> None:
           + ", ".join(f"{e} {1e6 * np.median(stats[e].times):.2f} us" for e in ENGINES))
     order = np.argsort(-f.distance)
     shown = order if args.top <= 0 else order[:args.top]
-    print(f"{'pair':<36}{'pen':>7}  {'fcl: max|dd|':>13}{'n>1e-6':>8}{'max|dsep|':>11}"
-          f"{'max|dp|':>10}  {'ctrl: max|dd|':>13}{'n>1e-6':>8}{'max|dsep|':>11}{'max|dp|':>10}")
+    print("columns: max|dd| worst |d - d_reference| in [m], n>1e-6 samples off by more, "
+          "max|dsep| worst |(p2 - p1) - reference's|, max|dp| worst witness-point difference "
+          "(not unique on parallel features), gap worst certificate gap (apart), n gap>1e-6")
+    print(f"{'pair':<36}{'pen':>7} | {'fcl: max|dd|':>12}{'n>1e-6':>7}{'max|dsep|':>10}"
+          f"{'max|dp|':>9}{'gap':>9}{'n':>6} | {'ctrl: max|dd|':>13}{'n>1e-6':>7}"
+          f"{'max|dsep|':>10}{'max|dp|':>9}{'gap':>9}{'n':>4}")
     for k in shown:
         a, b = check.names[k]
-        print(f"{a + '/' + b:<36}{penetrating[k]:>7}  {f.distance[k]:>13.2e}{f.count[k]:>8}"
-              f"{f.separation[k]:>11.2e}{f.witness[k]:>10.2e}  {c.distance[k]:>13.2e}"
-              f"{c.count[k]:>8}{c.separation[k]:>11.2e}{c.witness[k]:>10.2e}")
+        print(f"{a + '/' + b:<36}{penetrating[k]:>7} | {f.distance[k]:>12.2e}{f.count[k]:>7}"
+              f"{f.separation[k]:>10.2e}{f.witness[k]:>9.1e}{f.gap[k]:>9.1e}{f.gap_count[k]:>6}"
+              f" | {c.distance[k]:>13.2e}{c.count[k]:>7}{c.separation[k]:>10.2e}"
+              f"{c.witness[k]:>9.1e}{c.gap[k]:>9.1e}{c.gap_count[k]:>4}")
     for e in ENGINES:
         s = stats[e]
         k = int(np.argmax(s.distance))
@@ -392,14 +454,19 @@ def main() -> None:
               f"({'/'.join(check.names[k])}, configuration {s.worst_config[k]}); worst "
               f"separation-vector error {s.separation.max():.2e} m; sign flips "
               f"{int(s.sign_flips.sum())}; failed answers (-DBL_MAX, NaN) "
-              f"{int(s.failures.sum())}")
+              f"{int(s.failures.sum())}; apart: worst certificate gap {s.gap.max():.2e} m, "
+              f"{int(s.gap_count.sum())} samples over {TOLERANCE:g} m")
+    print(f"penetrating samples where the controller and python-fcl's EPA differ by more than "
+          f"{TOLERANCE:g} m: {len(disagreements)}")
     # the worst disagreements of each engine, by the independent solver
-    worst = [(stats[e].distance[k], e, k) for e in ENGINES
+    worst = [(stats[e].distance[k], e, int(stats[e].worst_config[k]), k) for e in ENGINES
              for k in np.argsort(-stats[e].distance)[:args.adjudicate]]
+    worst += [(abs(dc - df), "ctrl/fcl", config, k)
+              for config, k, dc, df in disagreements[:args.adjudicate]]
     if worst:
         print("adjudication (d in [m]):")
-    for err, e, k in worst:
-        a = adjudicate(check, args.seed, int(stats[e].worst_config[k]), k)
+    for err, e, config, k in worst:
+        a = adjudicate(check, args.seed, config, k)
         print(f"  {e:<10} {'/'.join(check.names[k]):<36} |dd| {err:.2e}: reference "
               f"{a['reference']:.10f}, fcl {a['fcl']:.10f}, controller {a['controller']:.10f}, "
               f"{a['method']} {a['independent']:.10f}")

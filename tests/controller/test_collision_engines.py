@@ -182,28 +182,47 @@ def _pinocchio_poses(robot, seed, config, names):
     return [gdata.oMg[cm.getGeometryId(n)].homogeneous for n in names]
 
 
-@pytest.mark.parametrize(("config", "names", "gjk_tolerance", "exact"), [
-    # GJK forced to 1e-13 m, which it cannot reach there (QP on the hull vertices)
-    (98726, ("L_HIP_Y_S_0", "L_UTHUMB_S_0"), 1e-13, 1.0648458821407),
-    # EPA at its own 1e-9 m (separating-axis depth)
-    (22112, ("L_ELBOW_Y_S_0", "L_WRIST_Y_S_0"), None, -0.029611046023973),
+@pytest.mark.parametrize(("config", "names", "tolerances", "exact"), [
+    # GJK at 1e-13 m, which it cannot reach there (exact: QP on the hull vertices)
+    (98726, ("L_HIP_Y_S_0", "L_UTHUMB_S_0"), (1e-13, 1e-6), 1.0648458821407),
+    # EPA at 1e-9 m (exact: separating-axis depth)
+    (22112, ("L_ELBOW_Y_S_0", "L_WRIST_Y_S_0"), (1e-12, 1e-9), -0.029611046023973),
 ])
 def test_a_failed_query_is_answered_with_the_fallback_tolerances(
-        robot, config, names, gjk_tolerance, exact):
+        robot, config, names, tolerances, exact):
     """coal returns -DBL_MAX when it cannot meet its tolerance; the engine asks again.
 
-    Samples of tests/bench/bench_fcl_vs_coal.py (seed 0), placed by Pinocchio as there:
-    which samples fail depends on the last bits of the poses.
+    Samples of tests/bench/bench_fcl_vs_coal.py (seed 0) where coal fails with tolerances
+    tighter than the engine's, placed by Pinocchio as there (which samples fail depends on the
+    last bits of the poses).
     """
     bodies = CollisionBodies(robot)
     query = CoalDistance(bodies.body(names[0]), bodies.body(names[1]))
-    if gjk_tolerance is not None:
-        query._request = distance_request(gjk_tolerance=gjk_tolerance)
+    query._request = distance_request(*tolerances)
     query.set_poses(*_pinocchio_poses(robot, 0, config, names))
     res = coal.DistanceResult()
     raw = coal.distance(query._g1, query._T1, query._g2, query._T2, query._request, res)
     assert raw < -1e300  # coal's failure (if coal changed, find another sample)
     d, p1, p2 = query.query()
-    assert d == pytest.approx(exact, abs=1e-7)
+    assert d == pytest.approx(exact, abs=1e-6)
     assert np.linalg.norm(p2 - p1) == pytest.approx(abs(d), abs=1e-8)
     assert query.fallbacks == 1
+
+
+@pytest.mark.parametrize(("config", "names", "exact"), [
+    (27518, ("L_ELBOW_Y_S_0", "L_WRIST_Y_S_0"), -0.029465062894774),
+    (3249, ("R_SHOULDER_P_S_0", "R_SHOULDER_Y_S_0"), -0.057399454),
+])
+def test_epa_keeps_its_default_tolerance(robot, config, names, exact):
+    """At 1e-9 m coal's EPA returns too deep a face here; at 1e-6 m (the engine's) it does not.
+
+    Samples of tests/bench/bench_fcl_vs_coal.py (seed 0); exact: separating-axis depth.
+    """
+    bodies = CollisionBodies(robot)
+    query = CoalDistance(bodies.body(names[0]), bodies.body(names[1]))
+    query.set_poses(*_pinocchio_poses(robot, 0, config, names))
+    assert query.query()[0] == pytest.approx(exact, abs=1e-6)
+    res = coal.DistanceResult()
+    tight = coal.distance(query._g1, query._T1, query._g2, query._T2,
+                          distance_request(epa_tolerance=1e-9), res)
+    assert tight < exact - 1e-2  # coal's silent failure (if coal changed, revisit EPA_TOLERANCE)

@@ -33,24 +33,32 @@ def run(check):
 
 
 def test_every_pair_agrees_with_the_coal_reference(check, run):
-    """Distance within 1e-8 m, separation vector p2 - p1 within 1e-7 m, no sign flip.
+    """Within 1e-6 m of the reference, certified apart, and python-fcl's EPA agrees inside.
 
-    The engine's own accuracy: GJK duality gap 1e-12 m apart, EPA 1e-9 m when penetrating
-    (9.6e-10 m at worst over 1e5 configurations in the bench).
+    Apart, the witness points' optimality gap (CrossCheck.certificate, no solver involved)
+    bounds the error: GJK stops at a 1e-12 m duality gap, but within 0.1 mm of contact the
+    bench saw gaps up to 6.2e-7 m. Penetrating, EPA stops at 1e-6 m and is compared with
+    python-fcl's (libccd), since the reference is coal too.
     """
     stats, samples, penetrating = run
     s = stats["controller"]
     assert samples.min() == CONFIGS // STRIDE and len(samples) == 553
     assert penetrating.sum() > 1000  # adjacent links overlap: EPA is exercised too
     bad = {"/".join(check.names[k]): float(s.distance[k]) for k in np.flatnonzero(
-        s.distance > 1e-8)}
+        s.distance > 1e-6)}
     assert not bad
-    assert s.separation.max() < 1e-7
+    assert s.gap.max() < 1e-6 and s.gap_count.sum() == 0
+    assert np.median(s.gap) < 1e-12  # the usual case: GJK's own 1e-12 m
+    assert not check.disagreements
+    assert s.separation.max() < 1e-5  # p2 - p1: 2.6e-6 m at worst, penetrating (EPA at 1e-6)
     assert s.sign_flips.sum() == 0 and s.failures.sum() == 0
 
 
 def test_witness_points_lie_on_the_hulls(check):
-    """The controller's p1, p2 are on the surfaces of their hulls (apart and penetrating)."""
+    """The controller's p1, p2 are on the surfaces of their hulls (apart and penetrating).
+
+    Apart that is to rounding; EPA's points (penetrating) are off by up to 2.3e-8 m.
+    """
     planes = {}
     for b in check.bodies:
         V, T = b.vertices, hull_triangles(b)
@@ -71,7 +79,7 @@ def test_witness_points_lie_on_the_hulls(check):
                 local = H[:3, :3].T @ (p - H[:3, 3])
                 n, o = planes[check.bodies[b].name]
                 worst = max(worst, abs(float((n @ local - o).max())))  # 0 on the surface
-    assert worst < 1e-9
+    assert worst < 1e-7
 
 
 @pytest.mark.parametrize("config", range(3))
@@ -91,4 +99,4 @@ def test_reference_agrees_with_independent_solvers(check, config):
         i, j = check.index[k]
         depth = sat_depth(V1, hull_triangles(check.bodies[i]), V2,
                           hull_triangles(check.bodies[j]))
-        assert -depth == pytest.approx(d_ref[k], abs=1e-9)
+        assert -depth == pytest.approx(d_ref[k], abs=1e-6)  # EPA at 1e-6 m

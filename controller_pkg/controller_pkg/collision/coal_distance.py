@@ -6,15 +6,20 @@ by the last support point is below ``gjk_tolerance`` (coal's ``DualityGap`` crit
 not coal's default (relative, 1e-6): the witness points matter as much as the distance. The
 separation vector p2 - p1 of a stopped GJK is off by up to :math:`\sqrt{2 d\, \epsilon}`, and
 the ``"witness"`` drift differentiates the normal over a 1 um step. Against an exact
-feature-pair enumeration on 889 separated samples of the controller's pairs, the normal was
-off by up to 4.5e-5 (default), 2.3e-6 (1e-9 m), 1.6e-13 (1e-12 m), at no measurable cost
-(1.1-2.0 us a query either way). EPA stops at 1e-9 m (penetration depth, against separating
-axes: 4e-9 m at worst; 4e-7 m with coal's default 1e-6).
+feature-pair enumeration on 3046 separated samples of all JVRC-1 pairs, the normal was off by
+up to 5.1e-6 with 1e-9 m and 9.1e-12 with 1e-12 m (4.5e-5 with coal's default, on 889
+samples of the controller's pairs), at no measurable cost (1.1-2.0 us a query either way).
+Within 0.1 mm of contact the gap of the answer, checked independently (a separating plane
+normal to p2 - p1 over the hull vertices), reached 6.2e-7 m.
+
+EPA keeps coal's default 1e-6 m: penetration depths within 1e-6 m of python-fcl's (libccd,
+an independent EPA) on all 2.5e6 penetrating samples of the bench. Tighter, it silently
+returns too deep a face now and then (at 1e-9 m: -0.075 m for -0.057 m on
+R_SHOULDER_P_S/R_SHOULDER_Y_S, -0.122 m for -0.029 m on L_ELBOW_Y_S/L_WRIST_Y_S).
 
 Too small a tolerance is not reachable in double precision: coal then returns -DBL_MAX (NaN
-points), or 0 with coincident points for bodies apart. On JVRC-1 that happened to GJK at
-1.3e-5 of the queries with 1e-13 m and 5e-8 with 1e-12 m, and to EPA at 1e-9 m at some
-penetrating samples (not at 1e-6 m). Such an answer is queried again with the FALLBACK
+points), or 0 with coincident points for bodies apart (GJK at 1e-13 m: 1.3e-5 of the JVRC-1
+queries; at 1e-12 m: 2 in 5.5e7). Such an answer is queried again with the FALLBACK
 tolerances and counted in ``fallbacks``.
 
 A result object is reused, and must be cleared before each query: coal updates a used
@@ -31,10 +36,10 @@ from controller_pkg.collision.distance_query import DistanceQuery
 GJK_TOLERANCE = 1e-12
 
 #: GJK and EPA tolerances in [m] of the second query when the first one failed.
-FALLBACK_GJK_TOLERANCE, FALLBACK_EPA_TOLERANCE = 1e-9, 1e-6
+FALLBACK_GJK_TOLERANCE, FALLBACK_EPA_TOLERANCE = 1e-6, 1e-5
 
 #: EPA tolerance (penetration depth) in [m].
-EPA_TOLERANCE = 1e-9
+EPA_TOLERANCE = 1e-6
 
 
 def distance_request(
@@ -93,7 +98,7 @@ class CoalDistance(DistanceQuery):
         # coal updates a used result's distance but not always its nearest points
         res.clear()
         d = coal.distance(self._g1, self._T1, self._g2, self._T2, self._request, res)
-        if not -1e300 < d < 1e300 or d == 0.0:  # NaN, -DBL_MAX or 0: GJK failed (see module)
+        if not -1e300 < d < 1e300 or d == 0.0:  # NaN, -DBL_MAX or 0: coal failed (module)
             self.fallbacks += 1
             res.clear()
             d = coal.distance(self._g1, self._T1, self._g2, self._T2, self._fallback, res)

@@ -15,10 +15,11 @@ Two engines implement it (:data:`ENGINES`); :func:`preferred_engine` picks one p
   GJK) and agrees with Pinocchio's mesh distance to 1e-6 m.
 
 Why not python-fcl everywhere: its GJK (FCL 0.7, libccd back-end) stops on tests that do not
-bound its error, and returned distances up to 43 mm too large on JVRC-1's hulls (see
+bound its error, and returned distances up to 0.19 m too large on JVRC-1's hulls (see
 :mod:`controller_pkg.collision.fcl_distance`); no request setting reachable from python-fcl
-changes that. Checking each of its answers (a support-function gap on both hulls) costs more
-than coal's whole query, which is also about twice as fast as python-fcl's.
+changes that. Checking each of its answers (a support-function gap on both hulls, about
+20 us in numpy) costs more than coal's whole query, which is also about twice as fast as
+python-fcl's (3.3-3.6 us against 6.2-6.9 us with the placements set, on the waist-elbow pairs).
 """
 
 import numpy as np
