@@ -24,9 +24,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
-@pytest.fixture
-def ros_context():
-    """A private rclpy Context, initialised for the test and shut down after it."""
+def _private_context():
     import rclpy
     from rclpy.context import Context
 
@@ -36,6 +34,19 @@ def ros_context():
         yield context
     finally:
         context.try_shutdown()
+
+
+@pytest.fixture
+def ros_context():
+    """A private rclpy Context, initialised for the test and shut down after it."""
+    yield from _private_context()
+
+
+@pytest.fixture
+def peer_context():
+    """A second private Context: a participant of its own, so messages cross DDS (a talker,
+    or a publisher started later as a process would be)."""
+    yield from _private_context()
 
 
 @pytest.fixture

@@ -6,7 +6,8 @@ simulator's ground truth and the commands on the wire:
 - every command inside the joint limits, no faster than the velocity limits, no step larger
   than v_max * dt;
 - the fault is visible in /controller/status (counters, mode) or /diagnostics.
-``make faults`` runs this suite alone and prints the table of classes and outcomes.
+``make faults`` runs this suite alone; tests/faults/conftest.py prints the table of classes
+and outcomes at the end of the run.
 """
 
 import math
@@ -85,6 +86,13 @@ def assert_up(loop, fault_class, case, extra=""):
                      + (f", {extra}" if extra else "")))
     print(f"{fault_class} / {case}: base drop {1e3 * drop:.1f} mm, tilt {tilt:.1f} deg {extra}")
     assert drop < 0.05 and tilt < 10.0
+
+
+def matched_publisher(loop, executor, kind, topic):
+    """A publisher of the test node on ``topic``, once the controller subscribes to it."""
+    pub = loop.truth.create_publisher(kind, topic, 10)
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=5.0)
+    return pub
 
 
 def status(loop) -> ControllerStatus:
@@ -173,8 +181,7 @@ def test_imu_reports_a_tilt_that_is_not_there(ros_context, executor, degrees):
 def test_joint_states_stamped_far_in_the_future_do_not_lock_the_controller(ros_context,
                                                                            executor):
     loop, wire = start(ros_context, executor)
-    pub = loop.truth.create_publisher(JointState, "/joint_states", 10)
-    assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=5.0)
+    pub = matched_publisher(loop, executor, JointState, "/joint_states")
     msg = JointState(name=list(loop.sim.joint_names),
                      position=[0.0] * len(loop.sim.joint_names))
     msg.header.stamp.sec = 1000 + int(loop.sim.sim.time)
@@ -189,8 +196,7 @@ def test_joint_states_stamped_far_in_the_future_do_not_lock_the_controller(ros_c
 
 def test_sim_reset_with_the_arm_moved_reinitialises_without_a_jump(ros_context, executor):
     loop, wire = start(ros_context, executor)
-    pub = loop.truth.create_publisher(JointState, "/controller/targets/posture", 10)
-    assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=5.0)
+    pub = matched_publisher(loop, executor, JointState, "/controller/targets/posture")
     pub.publish(JointState(name=["L_SHOULDER_P", "L_ELBOW_P"], position=[-0.8, -1.2]))
     assert loop.run_for(1.5)
     moved = loop.truth.joint("L_SHOULDER_P")
@@ -233,8 +239,7 @@ def test_a_second_controller_refuses_to_command(ros_context, executor):
 @pytest.mark.parametrize("target", [{"L_KNEE": 50.0}, {"R_SHOULDER_P": -9.0}])
 def test_posture_target_far_outside_the_limits_is_rejected(ros_context, executor, target):
     loop, wire = start(ros_context, executor)
-    pub = loop.truth.create_publisher(JointState, "/controller/targets/posture", 10)
-    assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=5.0)
+    pub = matched_publisher(loop, executor, JointState, "/controller/targets/posture")
     pub.publish(JointState(name=list(target), position=list(target.values())))
     assert loop.run_for(1.0)
     s = status(loop)
@@ -247,8 +252,7 @@ def test_posture_target_far_outside_the_limits_is_rejected(ros_context, executor
 @pytest.mark.parametrize("bound", [1e6, -1e6, 100.0])
 def test_absurd_bounds_are_rejected(ros_context, executor, bound):
     loop, wire = start(ros_context, executor, controller_params=ELBOW)
-    pub = loop.truth.create_publisher(BoundCommand, "/controller/bounds", 10)
-    assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=5.0)
+    pub = matched_publisher(loop, executor, BoundCommand, "/controller/bounds")
     pub.publish(BoundCommand(constraint_name="elbow", row=0, bound=bound))
     assert loop.run_for(0.5)
     assert status(loop).rejected_inputs >= 1
@@ -259,8 +263,7 @@ def test_absurd_bounds_are_rejected(ros_context, executor, bound):
 
 def test_meeting_bound_rows_keep_cycles_short(ros_context, executor):
     loop, wire = start(ros_context, executor, controller_params=ELBOW)
-    pub = loop.truth.create_publisher(BoundCommand, "/controller/bounds", 10)
-    assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=5.0)
+    pub = matched_publisher(loop, executor, BoundCommand, "/controller/bounds")
     q = loop.truth.joint("R_ELBOW_P")
     for row, b in ((0, q + 0.3), (1, q - 0.3)):  # lower above upper, both beyond the joint
         pub.publish(BoundCommand(constraint_name="elbow", row=row, bound=b))
@@ -286,8 +289,7 @@ def test_meeting_bound_rows_keep_cycles_short(ros_context, executor):
                    "issue 11 and the cause found")
 def test_hand_target_far_away_keeps_the_robot_up(ros_context, executor):
     loop, wire = start(ros_context, executor, controller_params={"balance": {"enabled": True}})
-    pub = loop.truth.create_publisher(PointStamped, "/controller/targets/right_hand", 10)
-    assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=5.0)
+    pub = matched_publisher(loop, executor, PointStamped, "/controller/targets/right_hand")
     msg = PointStamped()
     msg.header.frame_id = "world"
     msg.point.x, msg.point.y, msg.point.z = 1.2, -0.2, 0.8
@@ -295,10 +297,3 @@ def test_hand_target_far_away_keeps_the_robot_up(ros_context, executor):
     assert loop.run_for(3.0)
     wire.check_commands()
     assert_up(loop, "set-points", "hand target 1.2 m away")
-
-
-def test_zz_print_outcome_table():
-    """The table of fault classes and outcomes (runs last in this file)."""
-    print("\n| fault class | case | outcome |\n|---|---|---|")
-    for row in OUTCOMES:
-        print("| " + " | ".join(row) + " |")

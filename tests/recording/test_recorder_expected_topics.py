@@ -7,8 +7,6 @@ import subprocess
 import time
 
 import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -26,18 +24,7 @@ from controller_pkg.ros.mcap_recorder import McapRecorder, recorder_subscribed
 N = 30
 
 
-@pytest.fixture
-def publisher_context():
-    """The late publisher's own participant (a process started later, as the controller is)."""
-    context = Context()
-    rclpy.init(context=context)
-    try:
-        yield context
-    finally:
-        context.try_shutdown()
-
-
-def test_first_message_of_a_late_publisher_is_recorded(ros_context, publisher_context, tmp_path):
+def test_first_message_of_a_late_publisher_is_recorded(ros_context, peer_context, tmp_path):
     # Discovery is slowed to 60 s: only the up-front subscription can record /late/cmd; the
     # control topic /late/other (same publisher, same timing, found by discovery only) loses
     # its first messages, which shows that the test can tell the two apart.
@@ -48,7 +35,7 @@ def test_first_message_of_a_late_publisher_is_recorded(ros_context, publisher_co
                                             "/late/never : sensor_msgs/msg/JointState"])])
     executor = make_executor("events", ros_context)
     executor.add_node(recorder)
-    node = Node("late_publisher", context=publisher_context)
+    node = Node("late_publisher", context=peer_context)
     try:
         assert set(recorder.subscribed_topics()) == {"/late/cmd", "/late/never"}
         # What run_scenario waits for before it starts the publisher's process.
@@ -83,15 +70,15 @@ def test_first_message_of_a_late_publisher_is_recorded(ros_context, publisher_co
 
 
 def test_matched_service_counts_the_publishers_each_subscription_matched(
-        ros_context, publisher_context, tmp_path):
+        ros_context, peer_context, tmp_path):
     recorder = McapRecorder(context=ros_context, parameter_overrides=[
         Parameter("output", value=str(tmp_path / "bag")), Parameter("stats_period", value=0.0),
         Parameter("discovery_period", value=60.0), Parameter("topic_regex", value="^/m/"),
         Parameter("expected_topics", value=["/m/cmd:sensor_msgs/msg/JointState"])])
     rec_exec = make_executor("events", ros_context)
     rec_exec.add_node(recorder)
-    node = Node("matched_caller", context=publisher_context)
-    caller = SingleThreadedExecutor(context=publisher_context)
+    node = Node("matched_caller", context=peer_context)
+    caller = SingleThreadedExecutor(context=peer_context)
     caller.add_node(node)
     client = node.create_client(Trigger, "/mcap_recorder/matched")
 

@@ -9,7 +9,6 @@ import time
 import pytest
 import rclpy
 from mcap.reader import make_reader
-from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -34,20 +33,16 @@ WINDOW = 100_000_000  # publish time within 100 ms after the wall time read befo
 N = 20
 
 
-@pytest.fixture
-def talker_context():
-    """A second participant: the messages cross DDS and get real source timestamps."""
-    context = Context()
-    rclpy.init(context=context)
-    try:
-        yield context
-    finally:
-        context.try_shutdown()
+def _tear_down(executor, recorder, talker):
+    executor.remove_node(recorder)
+    recorder.destroy_node()
+    talker.destroy_node()
+    executor.shutdown()
 
 
 @pytest.mark.parametrize("kind", ["events", "single_threaded"])
 def test_publish_time_is_source_time_and_log_time_is_sim_clock(kind, ros_context,
-                                                               talker_context, tmp_path):
+                                                               peer_context, tmp_path):
     recorder = McapRecorder(context=ros_context, parameter_overrides=[
         Parameter("output", value=str(tmp_path / "bag")),
         Parameter("use_sim_time", value=True), Parameter("stats_period", value=0.0),
@@ -55,7 +50,7 @@ def test_publish_time_is_source_time_and_log_time_is_sim_clock(kind, ros_context
         Parameter("expected_topics", value=["/ts/js:sensor_msgs/msg/JointState"])])
     executor = make_executor(kind, ros_context)
     executor.add_node(recorder)
-    talker = Node("ts_talker", context=talker_context)
+    talker = Node("ts_talker", context=peer_context)
     try:
         assert spin_until(executor, lambda: recorder_subscribed(talker, ["/ts/js", "/clock"]),
                           timeout=20.0)
@@ -81,10 +76,7 @@ def test_publish_time_is_source_time_and_log_time_is_sim_clock(kind, ros_context
             assert spin_until(executor, lambda k=k: recorder.written >= k + 1, timeout=10.0)
         recorder.close()
     finally:
-        executor.remove_node(recorder)
-        recorder.destroy_node()
-        talker.destroy_node()
-        executor.shutdown()
+        _tear_down(executor, recorder, talker)
 
     with (tmp_path / "bag" / "bag_0.mcap").open("rb") as f:
         got = [(m.log_time, m.publish_time) for _s, c, m in make_reader(f).iter_messages()
@@ -95,7 +87,7 @@ def test_publish_time_is_source_time_and_log_time_is_sim_clock(kind, ros_context
         assert walls[k] <= publish_time <= walls[k] + WINDOW, (k, publish_time - walls[k])
 
 
-def test_batched_log_time_is_the_clock_at_reception(ros_context, talker_context, tmp_path):
+def test_batched_log_time_is_the_clock_at_reception(ros_context, peer_context, tmp_path):
     """As sim_bridge does: state k, then /clock k; state k was received after /clock k-1.
 
     Everything is queued first, then taken in one batch of the console script's loop. The node's
@@ -109,7 +101,7 @@ def test_batched_log_time_is_the_clock_at_reception(ros_context, talker_context,
         Parameter("expected_topics", value=["/tb/js:sensor_msgs/msg/JointState"])])
     executor = make_executor("events", ros_context)
     executor.add_node(recorder)
-    talker = Node("tb_talker", context=talker_context)
+    talker = Node("tb_talker", context=peer_context)
     try:
         clock_pub = talker.create_publisher(Clock, "/clock", QoSProfile(depth=10))
         js_pub = talker.create_publisher(JointState, "/tb/js", QoSProfile(depth=N))
@@ -134,10 +126,7 @@ def test_batched_log_time_is_the_clock_at_reception(ros_context, talker_context,
         assert recorder.written == N, recorder.stats()
         recorder.close()
     finally:
-        executor.remove_node(recorder)
-        recorder.destroy_node()
-        talker.destroy_node()
-        executor.shutdown()
+        _tear_down(executor, recorder, talker)
 
     with (tmp_path / "bag" / "bag_0.mcap").open("rb") as f:
         got = [m.log_time for _s, c, m in make_reader(f).iter_messages(log_time_order=False)

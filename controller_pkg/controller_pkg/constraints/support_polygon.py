@@ -1,30 +1,13 @@
 """Balance: the CoM inside the support polygon of the feet in contact (a ComPolygon of them)."""
 
 import numpy as np
+from scipy.spatial import ConvexHull
 
 from controller_pkg.constraints.bound import Bound
 from controller_pkg.constraints.com_polygon import BOUND_LIMITS, ComPolygon
 from controller_pkg.errors import ConstraintDefinitionError
 from controller_pkg.kinematics import KinematicsState, make_kinematics
 from controller_pkg.robot_model import RobotModel
-
-
-def convex_hull(points: np.ndarray) -> np.ndarray:
-    """Vertices of the convex hull of 2-D points, counter-clockwise (Andrew's monotone chain)."""
-    pts = sorted(set(map(tuple, np.round(points, 12))))
-
-    def half(seq):
-        out = []
-        for p in seq:
-            while len(out) >= 2 and (
-                (out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
-                - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 1e-12:
-                out.pop()
-            out.append(p)
-        return out
-
-    lower, upper = half(pts), half(reversed(pts))
-    return np.array(lower[:-1] + upper[:-1])
 
 
 class SupportPolygon(ComPolygon):
@@ -58,7 +41,8 @@ class SupportPolygon(ComPolygon):
         for c in self.contacts:
             sole = kin.data.oMi[c.joint_id] * c.joint_to_sole
             corners.extend((sole.rotation @ p + sole.translation)[:2] for p in c.corners)
-        return convex_hull(np.array(corners))
+        points = np.array(corners)
+        return points[ConvexHull(points).vertices]  # counter-clockwise in 2-D
 
     def reset(self, robot: RobotModel, kin: KinematicsState) -> None:
         """Take the polygon from the feet where the (re)started controller estimates them."""

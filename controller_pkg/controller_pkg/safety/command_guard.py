@@ -88,18 +88,13 @@ class CommandGuard:
         if np.any(np.abs(qd) > self.v_max):
             np.clip(qd, -self.v_max, self.v_max, out=qd)
             activated.append("velocity")
-        low, high = q_measured - self.leash, q_measured + self.leash
-        out = (q < low) | (q > high)
-        if out.any():
-            np.clip(q, low, high, out=q)
-            moved |= out
-            activated.append("leash")
-        low, high = prev - self.max_step, prev + self.max_step
-        out = (q < low) | (q > high)
-        if out.any():
-            np.clip(q, low, high, out=q)
-            moved |= out
-            activated.append("step")
+        for kind, centre, half in (("leash", q_measured, self.leash),
+                                   ("step", prev, self.max_step)):
+            out = np.abs(q - centre) > half
+            if out.any():
+                np.clip(q, centre - half, centre + half, out=q)
+                moved |= out
+                activated.append(kind)
         if moved.any():
             qd[moved] = np.clip((q[moved] - prev[moved]) / self.dt, -self.v_max[moved],
                                 self.v_max[moved])
