@@ -37,3 +37,7 @@ float64 kv
 
 # Safety margin h_d [unit]: the row becomes active when h <= h_d.
 float64 safety_margin
+
+# By how much the row was relaxed this cycle (the QP's accelerations violate it by this much,
+# [unit/s^2] for position kinds, [unit/s] for velocity kinds); 0 when it held.
+float64 relaxation

@@ -9,6 +9,7 @@ uint8 QP_PRIMAL_INFEASIBLE = 2
 uint8 QP_DUAL_INFEASIBLE = 3
 uint8 QP_NOT_RUN = 4
 uint8 QP_ERROR = 5
+uint8 QP_RELAXED = 6     # the hard QP had no solution: constraints relaxed by priority
 uint8 qp_status
 string qp_status_text
 
@@ -33,6 +34,7 @@ uint8 MODE_RUNNING = 0   # a command computed by the QP (possibly clamped by the
 uint8 MODE_HOLD = 1      # the last valid command held (QP failure, bad input, waiting for data)
 uint8 MODE_RESYNC = 2    # the reference re-synchronised to the measured state this cycle
 uint8 MODE_FAULT = 3     # a fault was declared this cycle (e.g. a run of encoder outliers)
+uint8 MODE_RELAXED = 4   # a command computed by the relaxed QP: some constraint rows did not hold
 uint8 mode
 
 # Cumulative counts since start (per kind on /diagnostics): inputs rejected (messages, set-points,
@@ -45,3 +47,15 @@ uint64 measurement_faults
 uint64 guard_activations
 uint64 resets
 uint64 imu_stale
+
+# The relaxation (when the hard QP has no solution, constraints are relaxed by priority, see
+# controller_pkg.qp.lexicographic_relaxation): rows relaxed this cycle, their names
+# ("<constraint>/<row>", at most 16), the largest relaxation this cycle [row units: m/s^2,
+# rad/s^2 or rad/s], and cumulative counts: cycles relaxed, hard QPs that failed, cycles whose
+# solver time budget ran out (the last command was held).
+uint32 relaxed_rows
+string[] relaxed_row_names
+float64 max_relaxation
+uint64 relaxed_cycles
+uint64 hard_qp_failures
+uint64 budget_exhausted

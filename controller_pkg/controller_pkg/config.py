@@ -18,6 +18,11 @@ Schema (every key optional unless marked; ranges are checked, errors name the pa
       eps_abs: 1.0e-6               # > 0
       max_iter: 20                  # outer iterations, >= 1
       max_iter_in: 10               # inner iterations per outer one, >= 1
+      relax: true                   # an infeasible QP is relaxed by priority (else: hold)
+      time_budget: 0.0              # the solves of a cycle end within this fraction of dt
+                                    # (0, the default: the iteration caps alone; a budget
+                                    # makes lockstep runs depend on the machine's load)
+      settle_cycles: 20             # cycles with nothing relaxed before the hard QP again
     contacts:                       # default: JVRC-1's two feet
       left_foot: {frame: L_ANKLE_P_S, sole_center: [0.038, 0, -0.1077],
                   sole_half_size: [0.099, 0.042], mu: 0.7, gamma: 10.0}
@@ -30,10 +35,13 @@ Schema (every key optional unless marked; ranges are checked, errors name the pa
       com: {type: com, axes: [0, 1], kp: 10.0, target: null}
     constraints:                    # name -> geometry fields + formulation
       left_shoulder: {type: joint_position, joints: [L_SHOULDER_R, L_SHOULDER_P],
-                      formulation: {type: adaptive_gains, h_d: 0.1}}
+                      formulation: {type: adaptive_gains, h_d: 0.1},
+                      priority: 1}          # when relaxed: 1 first; default by geometry
+                                            # (joint limits 1, balance 2, others 3)
     balance:                        # CoM in the feet's support polygon (off by default: it
       enabled: false                # does not yet keep a far hand target from toppling)
       margin: 0.02                  # inward [m], >= 0
+      priority: 2                   # when the QP is relaxed, >= 1
       formulation: {type: adaptive_gains, h_d: 0.03}
     safety:                         # see controller_pkg.safety
       leash: 0.2                    # largest |q* - q_measured| [rad], > 0
@@ -44,6 +52,7 @@ Schema (every key optional unless marked; ranges are checked, errors name the pa
 """
 
 from collections.abc import Mapping
+from functools import partial
 
 import numpy as np
 
@@ -66,6 +75,7 @@ from controller_pkg.formulations import FORMULATIONS
 from controller_pkg.qp.constraint_pair import ConstraintPair
 from controller_pkg.qp.proxqp_solver import ProxQpSolver
 from controller_pkg.qp.qp_builder import QpBuilder
+from controller_pkg.qp.relaxing_solver import RelaxingSolver
 from controller_pkg.robot_model import RobotModel
 from controller_pkg.safety import CommandGuard, JointMeasurementGate
 from controller_pkg.tasks import JVRC1_POSTURE_WEIGHTS, TASK_TYPES, joint_weights
@@ -188,20 +198,31 @@ def build_constraints(robot: RobotModel, cfg: Mapping):
     pairs = []
     for name, ccfg in _section(cfg, "constraints", "", None).items():
         where = f"constraints.{name}"
-        ccfg = _section(ccfg, "", where, None)
+        ccfg = dict(_section(ccfg, "", where, None))
+        priority = _priority(ccfg.pop("priority", None), where)
         kind = _choice(ccfg, "type", where, tuple(GEOMETRIES), None)
         fcfg = _section(ccfg, "formulation", where, None)
         fkind = _choice(fcfg, "type", f"{where}.formulation", tuple(FORMULATIONS), None)
         geometry = GEOMETRIES[kind].from_config(name, robot, ccfg)
         fargs = {k: v for k, v in fcfg.items() if k != "type"}
         formulation = FORMULATIONS[fkind].from_config(fargs, f"{where}.formulation")
-        pairs.append(ConstraintPair(geometry, formulation))
+        pairs.append(ConstraintPair(geometry, formulation, priority))
     return pairs
+
+
+def _priority(value, where: str) -> int | None:
+    """A constraint's relaxation priority: an integer >= 1, or None for its default."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ConfigurationError(f"{where}.priority",
+                                 f"an integer >= 1 (1 most important), got {value!r}")
+    return value
 
 
 def build_balance(robot: RobotModel, cfg: Mapping, contacts) -> list[ConstraintPair]:
     """The default balance constraint (``balance``): CoM in the support polygon of the feet."""
-    bcfg = _section(cfg, "balance", "", ("enabled", "margin", "formulation"))
+    bcfg = _section(cfg, "balance", "", ("enabled", "margin", "formulation", "priority"))
     enabled = bcfg.get("enabled", False)
     if not isinstance(enabled, bool):
         raise ConfigurationError("balance.enabled", f"must be true or false, got {enabled!r}")
@@ -217,7 +238,8 @@ def build_balance(robot: RobotModel, cfg: Mapping, contacts) -> list[ConstraintP
     geometry = SupportPolygon("balance", robot, contacts,
                               _number(bcfg, "margin", "balance", 0.02, low=0.0))
     return [ConstraintPair(geometry,
-                           FORMULATIONS[fkind].from_config(fargs, "balance.formulation"))]
+                           FORMULATIONS[fkind].from_config(fargs, "balance.formulation"),
+                           _priority(bcfg.get("priority"), "balance"))]
 
 
 def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controller:
@@ -255,7 +277,7 @@ def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controlle
                                    high=3.14),
     )
     qcfg = _section(cfg, "qp", "", ("eliminate_torque", "regularization", "eps_abs", "max_iter",
-                                    "max_iter_in"))
+                                    "max_iter_in", "relax", "time_budget", "settle_cycles"))
     rcfg = _section(qcfg, "regularization", "qp", ("vdot", "tau", "force"))
     reg = tuple(_number(rcfg, k, "qp.regularization", d, low=0.0)
                 for k, d in (("vdot", 1e-6), ("tau", 0.0), ("force", 1e-6)))
@@ -264,14 +286,24 @@ def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controlle
         raise ConfigurationError("qp.eliminate_torque", f"must be true or false, got {elim!r}")
     builder = QpBuilder(robot, tasks, contacts, constraints, dt, eliminate_torque=elim,
                         regularization=reg)
-    solver = ProxQpSolver(
-        eps_abs=_number(qcfg, "eps_abs", "qp", 1e-6, low=0.0, low_open=True),
-        max_iter=int(_number(qcfg, "max_iter", "qp", 20, low=1)),
-        max_iter_in=int(_number(qcfg, "max_iter_in", "qp", 10, low=1)),
-    )
+    solver = build_solver(qcfg, dt)
     guard, gate = build_safety(robot, cfg, dt)
     return Controller(robot, estimator, builder, solver, integration=integration, guard=guard,
                       gate=gate)
+
+
+def build_solver(qcfg: Mapping, dt: float) -> RelaxingSolver:
+    """ProxQP with the relaxation fallback and the time budget, from the ``qp`` section."""
+    eps_abs = _number(qcfg, "eps_abs", "qp", 1e-6, low=0.0, low_open=True)
+    max_iter = int(_number(qcfg, "max_iter", "qp", 20, low=1))
+    max_iter_in = int(_number(qcfg, "max_iter_in", "qp", 10, low=1))
+    relax = qcfg.get("relax", True)
+    if not isinstance(relax, bool):
+        raise ConfigurationError("qp.relax", f"must be true or false, got {relax!r}")
+    budget = _number(qcfg, "time_budget", "qp", 0.0, low=0.0, high=1.0)
+    return RelaxingSolver(partial(ProxQpSolver, eps_abs, max_iter, max_iter_in), relax=relax,
+                          time_budget=budget * dt if budget > 0 else None,
+                          settle_cycles=int(_number(qcfg, "settle_cycles", "qp", 20, low=1)))
 
 
 def build_safety(robot: RobotModel, cfg: Mapping, dt: float):

@@ -9,9 +9,9 @@ import numpy as np
 from controller_pkg.errors import ConfigurationError, ControllerError
 from controller_pkg.estimator.estimator import EstimatedState, ImuReading, StateEstimator
 from controller_pkg.kinematics import KinematicsState, update_kinematics
-from controller_pkg.qp.proxqp_solver import ProxQpSolver
 from controller_pkg.qp.qp_builder import QpBuilder
 from controller_pkg.qp.qp_solver import QpSolver
+from controller_pkg.qp.relaxing_solver import RELAXED_ROW, RelaxingSolver
 from controller_pkg.robot_model import RobotModel
 from controller_pkg.safety import CommandGuard, JointMeasurementGate
 
@@ -75,6 +75,9 @@ class ConstraintState:
         kp: stiffness Kp in [1/s^2].
         kv: damping Kv in [1/s].
         h_d: activation margin (NaN when the formulation has none).
+        relaxation: by how much each row was relaxed this cycle (its violation by the QP's
+            accelerations, in the row's units: [unit/s^2] for position kinds, [unit/s] for
+            velocity kinds; 0 when it held or the QP needed no relaxation).
     """
 
     name: str
@@ -91,6 +94,7 @@ class ConstraintState:
     kp: np.ndarray
     kv: np.ndarray
     h_d: np.ndarray
+    relaxation: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -111,6 +115,9 @@ class StepResult:
         resynchronised: whether the reference was reset to the estimated state this step.
         outliers: joints whose encoder sample the gate replaced by its prediction, (n,) bool.
         guard: the command guard's activations this step (see ``safety.GUARD_KINDS``).
+        relaxation: per row of the QP's inequalities, by how much it was relaxed, shape
+            (n_in,); None when the hard QP was solved (see ``qp.RelaxingSolver``).
+        relaxed_rows: names of the rows relaxed this step ("<constraint>/<row>", "torque").
     """
 
     t: float
@@ -124,18 +131,35 @@ class StepResult:
     resynchronised: bool
     outliers: np.ndarray
     guard: tuple[str, ...]
-    #: (static part per constraint, that cycle's (rows, formulation rows)), for `constraints`
+    relaxation: np.ndarray | None
+    #: (static part per constraint, that cycle's (rows, formulation rows), row slices), for
+    #: `constraints`
     _records: tuple = field(repr=False, compare=False)
+
+    @cached_property
+    def relaxed_rows(self) -> tuple[str, ...]:
+        """Names of the rows relaxed this step."""
+        if self.relaxation is None:
+            return ()
+        out = []
+        for state in self.constraints:
+            out += [f"{state.name}/{r}" for r, v in zip(state.row_names, state.relaxation,
+                                                         strict=True) if v > RELAXED_ROW]
+        return tuple(out)
 
     @cached_property
     def constraints(self) -> tuple[ConstraintState, ...]:
         """State of every constraint, built on first access (most cycles publish none)."""
+        static, evaluated, slices = self._records
+        relaxation = self.relaxation
         return tuple(
             ConstraintState(name, geometry, formulation, rows.kind.value, rows.row_names,
                             frows.active, rows.h, rows.hd, rows.value, rows.bound,
-                            rows.bound_rate, frows.kp, frows.kv, margin(rows.h.size))
-            for (name, geometry, formulation, margin), (rows, frows) in zip(*self._records,
-                                                                          strict=True)
+                            rows.bound_rate, frows.kp, frows.kv, margin(rows.h.size),
+                            np.zeros(rows.h.size) if relaxation is None
+                            else relaxation[block])
+            for (name, geometry, formulation, margin), (rows, frows), block in zip(
+                static, evaluated, slices, strict=True)
         )
 
 
@@ -175,7 +199,7 @@ class Controller:
         robot: the robot model.
         estimator: the state estimator.
         builder: the QP builder (tasks, contacts, constraints, dt).
-        solver: the QP solver; default a warm-started ProxQP.
+        solver: the QP solver; default ProxQP with the relaxation fallback and no time budget.
         integration: "reference" or "measured".
         guard: the command guard; default the model's limits, a 0.2 rad leash.
         gate: the encoder gate; default the model's velocity limits.
@@ -189,7 +213,11 @@ class Controller:
                 "integration", f"one of {INTEGRATION_MODES}, got {integration!r}"
             )
         self.robot, self.estimator, self.builder = robot, estimator, builder
-        self.solver = solver or ProxQpSolver()
+        self.solver = solver or RelaxingSolver()
+        # the constraints' rows are the last blocks of C, in the builder's order
+        n_blocks = len(builder.layout.in_blocks)
+        blocks = builder.layout.in_blocks[n_blocks - len(builder.constraints):]
+        self._constraint_slices = tuple(slice(start, stop) for _, start, stop in blocks)
         self.integration = integration
         self.dt = builder.dt
         self.kin = KinematicsState(robot.q_reference.copy(), np.zeros(robot.nv),
@@ -296,4 +324,5 @@ class Controller:
         times = PhaseTimes(t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t0)
         return StepResult(float(t), command, times, sol.status, sol.iterations,
                           state, vdot.copy(), forces.copy(), resync, gated.outliers,
-                          guarded.activated, (static, problem.constraint_rows))
+                          guarded.activated, sol.relaxation,
+                          (static, problem.constraint_rows, self._constraint_slices))

@@ -92,7 +92,7 @@ def test_failed_step_raises_keeps_last_command_and_resyncs(robot):
     assert ctl.step(3 * DT, q[7:], imu(q, v)).resynchronised
 
 
-def test_infeasible_step_raises_infeasible_qp(robot):
+def test_infeasible_step_raises_infeasible_qp_when_relaxation_is_off(robot):
     cfg = config(constraints={
         # a bound far above the knee with a stiff damper: the knee cannot get there in one step
         "knee": {"type": "joint_position", "joints": ["L_KNEE"], "q_min": [2.5], "q_max": [2.6],
@@ -100,7 +100,7 @@ def test_infeasible_step_raises_infeasible_qp(robot):
         "knee_r": {"type": "joint_position", "joints": ["R_KNEE"], "q_min": [0.0],
                    "q_max": [0.1], "formulation": {"type": "velocity_damper", "h_d": 1.0,
                                                    "alpha": 200.0}},
-    }, qp={"max_iter": 50})
+    }, qp={"max_iter": 50, "relax": False})
     ctl = build_controller(cfg, robot)
     q = standing_q(robot)
     v = np.zeros(robot.nv)

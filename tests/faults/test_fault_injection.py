@@ -269,18 +269,26 @@ def test_meeting_bound_rows_keep_cycles_short(ros_context, executor):
         pub.publish(BoundCommand(constraint_name="elbow", row=row, bound=b))
     n0 = len(loop.truth.status)
     assert loop.run_for(1.0)
-    times = [m.total_time_us for m in loop.truth.status[n0:]]
+    statuses = loop.truth.status[n0:]
+    times = [m.total_time_us for m in statuses]
     worst = max(times) * 1e-3  # [ms]
     s = status(loop)
     wire.check_commands()
     assert_up(loop, "bounds", "lower and upper rows crossed", f"worst cycle {worst:.1f} ms, "
-              f"{s.qp_failures} QP failures held")
-    assert s.qp_failures > 0  # the QP is infeasible: each failing cycle is in `times`
-    # Known gap: ProxQP has no time budget. Its iteration caps (qp.max_iter x max_iter_in)
-    # bound an infeasible cycle, re-initialisation included, to 2-15 ms (11 s without them),
-    # not to dt; 64 ms was seen on a 2-core machine under a load of 5. The bound asserted
-    # catches the uncapped solver; dt needs the relaxed fallback problem (issue 11).
-    assert worst < 200.0
+              f"{s.relaxed_cycles} cycles relaxed, {s.qp_failures} QP failures held")
+    # the QP is infeasible: the relaxation answers it, reports which rows gave way, and nothing
+    # is held
+    assert s.qp_failures == 0 and s.relaxed_cycles > 0
+    relaxed = [m for m in statuses if m.mode == ControllerStatus.MODE_RELAXED]
+    assert relaxed and all(m.qp_status == ControllerStatus.QP_RELAXED for m in relaxed)
+    assert {"elbow/R_ELBOW_P:lower", "elbow/R_ELBOW_P:upper"} <= set(relaxed[-1].relaxed_row_names)
+    assert relaxed[-1].max_relaxation > 0
+    # Known gap: the worst cycle is the first, whose hard attempt runs out of iterations before
+    # the relaxation (qp.max_iter x max_iter_in bound it to 2-15 ms, not to dt; 64 ms was seen
+    # on a 2-core machine under a load of 5, 820 ms once under a load of 8); later cycles go to
+    # the relaxation directly (4-9 iterations, 11-14 ms under a load of 8). The bound catches
+    # the uncapped solver (11-16 s a cycle).
+    assert worst < 2000.0
 
 
 @pytest.mark.xfail(strict=True, reason="open: a hand target 1.2 m away still topples the "

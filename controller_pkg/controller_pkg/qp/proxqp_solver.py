@@ -33,20 +33,28 @@ class ProxQpSolver(QpSolver):
 
     Args:
         eps_abs: absolute tolerance on primal and dual residuals, > 0.
+        eps_rel: relative tolerance (to the problem's data), >= 0; 0 for the hard QP, whose
+            rows are of order 1-100; the relaxation's QPs carry slacks of up to 1e5 and
+            cannot meet an absolute 1e-6 on their gradient.
         max_iter: outer (proximal) iteration limit, >= 1.
         max_iter_in: inner iteration limit per outer iteration, >= 1.
     """
 
-    def __init__(self, eps_abs: float = 1e-6, max_iter: int = 20, max_iter_in: int = 10):
+    def __init__(self, eps_abs: float = 1e-6, max_iter: int = 20, max_iter_in: int = 10,
+                 eps_rel: float = 0.0):
         if not (np.isfinite(eps_abs) and eps_abs > 0):
             raise ConfigurationError("qp.eps_abs", f"must be > 0, got {eps_abs}")
         if int(max_iter) < 1:
             raise ConfigurationError("qp.max_iter", f"must be >= 1, got {max_iter}")
         self.eps_abs = float(eps_abs)
+        if not (np.isfinite(eps_rel) and eps_rel >= 0):
+            raise ConfigurationError("qp.eps_rel", f"must be >= 0, got {eps_rel}")
+        self.eps_rel = float(eps_rel)
         self.max_iter = int(max_iter)
         if int(max_iter_in) < 1:
             raise ConfigurationError("qp.max_iter_in", f"must be >= 1, got {max_iter_in}")
         self.max_iter_in = int(max_iter_in)
+        self._cap = self.max_iter
         self._qp = None
         self._shape = None
         #: number of (re)initialisations so far
@@ -57,31 +65,40 @@ class ProxQpSolver(QpSolver):
         self._qp = None
         self._shape = None
 
-    def _init(self, p: QpProblem) -> None:
-        n, n_eq, n_in = p.shape
-        qp = proxsuite.proxqp.dense.QP(n, n_eq, n_in,
+    def set_outer_cap(self, max_iter: int) -> None:
+        """Cap the next solves' outer iterations at ``max_iter`` (>= 1; a time budget's share)."""
+        self._cap = max(1, min(int(max_iter), self.max_iter))
+        if self._qp is not None:
+            self._qp.settings.max_iter = self._cap
+
+    def _init(self, H, g, A, b, C, l, u) -> None:
+        shape = (H.shape[0], A.shape[0], C.shape[0])
+        qp = proxsuite.proxqp.dense.QP(*shape,
                                        dense_backend=proxsuite.proxqp.dense.DenseBackend.PrimalDualLDLT)
         qp.settings.eps_abs = self.eps_abs
-        qp.settings.eps_rel = 0.0
-        qp.settings.max_iter = self.max_iter
+        qp.settings.eps_rel = self.eps_rel
+        qp.settings.max_iter = self._cap
         qp.settings.max_iter_in = self.max_iter_in
         qp.settings.verbose = False
         # The first solve after init starts from the equality-constrained guess: "previous
         # result" would be the results' uninitialised memory, and two runs of one lockstep
         # scenario then differed from their first command (by 1e-22 rad, growing).
         qp.settings.initial_guess = _EQUALITY_GUESS
-        qp.init(p.H, p.g, p.A, p.b, p.C, p.l, p.u)
-        self._qp, self._shape = qp, p.shape
+        qp.init(H, g, A, b, C, l, u)
+        self._qp, self._shape = qp, shape
         self.initialisations += 1
 
-    def solve(self, problem: QpProblem) -> QpSolution:
-        """See :meth:`QpSolver.solve`."""
-        reinit = self._qp is None or problem.shape != self._shape
+    def solve_arrays(self, H, g, A, b, C, l, u) -> QpSolution | str:
+        """Solve the QP given as arrays: its solution, or the status text when not solved.
+
+        The solver is reset after a failure (the next solve initialises it).
+        """
+        shape = (H.shape[0], A.shape[0], C.shape[0])
+        reinit = self._qp is None or shape != self._shape
         if reinit:
-            self._init(problem)
+            self._init(H, g, A, b, C, l, u)
         else:
-            self._qp.update(problem.H, problem.g, problem.A, problem.b, problem.C, problem.l,
-                            problem.u)
+            self._qp.update(H, g, A, b, C, l, u)
         self._qp.solve()
         if reinit:
             # from now on the previous primal-dual solution, with fresh proximal parameters:
@@ -93,5 +110,13 @@ class ProxQpSolver(QpSolver):
         x = res.x
         if status != _SOLVED or not np.all(np.isfinite(x)):
             self.reset()
-            raise InfeasibleQp(problem.copy(), str(status))
+            return str(status)
         return QpSolution(x.copy(), str(status), int(res.info.iter), reinit)
+
+    def solve(self, problem: QpProblem) -> QpSolution:
+        """See :meth:`QpSolver.solve`."""
+        p = problem
+        sol = self.solve_arrays(p.H, p.g, p.A, p.b, p.C, p.l, p.u)
+        if isinstance(sol, str):
+            raise InfeasibleQp(problem.copy(), sol)
+        return sol

@@ -14,6 +14,9 @@ from controller_pkg.tasks.task import Task
 
 #: What stands for an infinite bound in C's rows (ProxSuite is given finite numbers).
 QP_INFINITY = 1e20
+#: Priority of the torque rows when the QP is relaxed: 0, never relaxed, like the friction
+#: cones (actuation limits are what the user constraints must stay compatible with).
+TORQUE_PRIORITY = 0
 
 
 class QpBuilder:
@@ -59,6 +62,10 @@ class QpBuilder:
         dup = {n for n in names if names.count(n) > 1}
         if dup:
             raise ConfigurationError("names", f"tasks, contacts and constraints share {dup}")
+        for p in constraints:
+            if isinstance(p.level, bool) or not isinstance(p.level, int) or p.level < 1:
+                raise ConfigurationError(f"constraints.{p.name}.priority",
+                                         f"an integer >= 1 (1 most important), got {p.level!r}")
         self.robot, self.dt = robot, float(dt)
         self.tasks, self.contacts = list(tasks), list(contacts)
         self.constraints = list(constraints)
@@ -83,17 +90,21 @@ class QpBuilder:
             eq.append((c.name, row, row + c.n_equalities))
             row += c.n_equalities
         n_eq = row
-        ineq, row = [], 0
+        ineq, levels, row = [], [], 0
         for c in self.contacts:
             ineq.append((f"{c.name}.friction", row, row + c.n_friction_rows))
+            levels.append(0)
             row += c.n_friction_rows
         ineq.append(("torque", row, row + na))
+        levels.append(TORQUE_PRIORITY)
         row += na
         for p in self.constraints:
             ineq.append((p.name, row, row + p.geometry.n_rows))
+            levels.append(p.level)
             row += p.geometry.n_rows
         n_in = row
-        self.layout = QpLayout(nv, na, nf, not self.eliminate_torque, tuple(eq), tuple(ineq))
+        self.layout = QpLayout(nv, na, nf, not self.eliminate_torque, tuple(eq), tuple(ineq),
+                               tuple(levels))
         self._H, self._g = np.zeros((n, n)), np.zeros(n)
         self._A, self._b = np.zeros((n_eq, n)), np.zeros(n_eq)
         self._C = np.zeros((n_in, n))

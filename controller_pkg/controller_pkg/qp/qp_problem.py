@@ -18,6 +18,8 @@ class QpLayout:
             give tau, whose bounds become rows of C).
         eq_blocks: (name, start, stop) of the row blocks of A, in order.
         in_blocks: (name, start, stop) of the row blocks of C, in order.
+        in_priorities: priority of each block of ``in_blocks`` when the QP is relaxed: 0 for
+            rows never relaxed (friction cones), 1 most important.
     """
 
     nv: int
@@ -26,6 +28,14 @@ class QpLayout:
     torque_in_decision: bool
     eq_blocks: tuple[tuple[str, int, int], ...]
     in_blocks: tuple[tuple[str, int, int], ...]
+    in_priorities: tuple[int, ...] = ()
+
+    def row_priorities(self) -> np.ndarray:
+        """Priority of every row of C, shape (n_in,)."""
+        out = np.zeros(self.in_blocks[-1][2] if self.in_blocks else 0, dtype=int)
+        for (_, start, stop), level in zip(self.in_blocks, self.in_priorities, strict=True):
+            out[start:stop] = level
+        return out
 
     @property
     def n(self) -> int:

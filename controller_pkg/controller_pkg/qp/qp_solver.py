@@ -17,12 +17,15 @@ class QpSolution:
         status: the solver's status text.
         iterations: solver iterations.
         reinitialised: whether the solver was (re)initialised for this solve.
+        relaxation: when the hard QP had no solution, by how much x violates each row of C
+            (row units, 0 where it holds), shape (n_in,); None when the hard QP was solved.
     """
 
     x: np.ndarray
     status: str
     iterations: int
     reinitialised: bool
+    relaxation: np.ndarray | None = None
 
 
 class QpSolver(ABC):

@@ -74,12 +74,14 @@ def constraint_states(stamp, states) -> ConstraintStateArray:
                 formulation=s.formulation, active=bool(s.active[i]), h=_f(s.h[i]),
                 hd=_f(s.hd[i]), bound=_f(s.bound[i]), bound_rate=_f(s.bound_rate[i]),
                 kp=_f(s.kp[i]), kv=_f(s.kv[i]), safety_margin=_f(s.h_d[i]),
+                relaxation=_f(s.relaxation[i]),
             ))
     msg.states = out
     return msg
 
 
 QP_STATUS_CODES = {
+    "relaxed": ControllerStatus.QP_RELAXED,
     "solved": ControllerStatus.QP_SOLVED,
     "max_iter": ControllerStatus.QP_MAX_ITER,
     "primal_infeasible": ControllerStatus.QP_PRIMAL_INFEASIBLE,

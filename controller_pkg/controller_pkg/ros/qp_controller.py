@@ -459,13 +459,17 @@ class QpControllerNode(Node):
             self._warn(f"encoder outliers replaced by their prediction: {bad}", "outlier")
         mode = ControllerStatus.MODE_RESYNC if result.resynchronised else \
             ControllerStatus.MODE_RUNNING
+        if result.relaxed_rows:
+            mode = ControllerStatus.MODE_RELAXED
+            self._warn(f"QP relaxed at t = {self.t:.3f} s: {', '.join(result.relaxed_rows[:5])} "
+                       "did not hold (constraints incompatible this cycle)", "relaxed")
         if self.controller.gate.fault_count > self._faults_seen:
             self._faults_seen = self.controller.gate.fault_count
             mode = ControllerStatus.MODE_FAULT
             self._warn("encoder fault: a run of outliers; re-synchronised on the measured "
                        "joints", "fault")
         self._publish_status(stamp, conv.status_code(result.qp_status), result.qp_status,
-                             result.qp_iterations, result.times, total, mode)
+                             result.qp_iterations, result.times, total, mode, result)
 
     def _answer(self, msg: bytes):
         if self.refused:
@@ -512,6 +516,9 @@ class QpControllerNode(Node):
                   "imu_outliers": self._imu_outliers(),
                   "measurement_faults": ctl.gate.fault_count, "guard_cycles": self.guard_cycles,
                   "resets": self.resets, "imu_stale": self.imu_stale,
+                  "relaxed_cycles": getattr(ctl.solver, "relaxed_cycles", 0),
+                  "hard_qp_failures": getattr(ctl.solver, "hard_failures", 0),
+                  "budget_exhausted": getattr(ctl.solver, "budget_exhausted", 0),
                   **{f"guard.{k}": v for k, v in ctl.guard.counts.items()},
                   **{f"events.{k}": v for k, v in sorted(self.faults.counts.items())}}
         status = DiagnosticStatus(
@@ -538,8 +545,9 @@ class QpControllerNode(Node):
         self._publish_status(stamp, code, reason, 0, None, total)
 
     def _publish_status(self, stamp, code, text, iterations, times, total,
-                        mode=ControllerStatus.MODE_HOLD):
+                        mode=ControllerStatus.MODE_HOLD, result=None):
         ctl = self.controller
+        solver = ctl.solver
         msg = ControllerStatus(
             qp_status=code, qp_status_text=text[:200], iterations=int(iterations),
             qp_failures=self.qp_failures, missed_deadlines=self.missed_deadlines,
@@ -548,7 +556,14 @@ class QpControllerNode(Node):
             measurement_outliers=ctl.gate.outlier_count + self._imu_outliers(),
             measurement_faults=ctl.gate.fault_count, guard_activations=self.guard_cycles,
             resets=self.resets, imu_stale=self.imu_stale,
+            relaxed_cycles=getattr(solver, "relaxed_cycles", 0),
+            hard_qp_failures=getattr(solver, "hard_failures", 0),
+            budget_exhausted=getattr(solver, "budget_exhausted", 0),
         )
+        if result is not None and result.relaxation is not None:
+            msg.relaxed_rows = len(result.relaxed_rows)
+            msg.relaxed_row_names = list(result.relaxed_rows[:16])
+            msg.max_relaxation = float(np.max(result.relaxation, initial=0.0))
         if times is not None:
             msg.estimate_time_us = times.estimate * 1e6
             msg.build_time_us = (times.kinematics + times.assembly) * 1e6

@@ -1,0 +1,211 @@
+r"""The relaxed QP of a cycle whose constraints cannot all hold: slacks, by priority.
+
+When the hard QP (:class:`~controller_pkg.qp.QpProblem`) has no solution, its inequality rows
+are relaxed level by level, most important first, as a hierarchy of slack QPs (Kanoun,
+Lamiraux and Wieber 2011; the "stack of tasks with slacks" formulation, a cascade of QPs with
+fixed shapes). Rows of priority 0 (the friction cones) and the equalities (the floating-base
+dynamics, the contacts) are never relaxed. For each level :math:`p = 1, 2, \dots` with rows
+:math:`C_p` (each normalised by its norm, so a slack is a distance in the decision space):
+
+.. math:: (x_p, s_p) = \arg\min_{x, s}\ \tfrac12 \|s\|^2 + \epsilon\,(\tfrac12 x^T H x + g^T x)
+    \quad \text{s.t.} \quad A x = b,\ \ l_0 \leq C_0 x \leq u_0,\ \
+    l_q - r_q \leq C_q x \leq u_q + r_q\ (q < p),\ \ l_p \leq C_p x + s \leq u_p
+
+(one free slack per bounded row of the level: a two-sided row needs only one) and
+:math:`r_p = |s_p|` (plus a tolerance) fixes level p's relaxation for the levels below it.
+Rows of lower priority are left out of level p's QP. A last QP minimises the tasks' cost on
+the bounds moved by each row's relaxation (plus ``ROW_TOLERANCE`` and
+``RELATIVE_ROW_TOLERANCE``: on the exact relaxed bounds the feasible set is a sliver, and
+ProxQP did not converge on it in 10 000 outer iterations). When that last QP fails or no time
+is left for it, the last level's x is the command: it holds every row as relaxed, but
+minimises the tasks only as a regularisation (``TASK_WEIGHT``, ``X_REGULARIZATION``).
+
+Guarantee: if the equalities and the priority-0 rows are feasible together, every level's QP is
+feasible (the previous level's solution with :math:`s` the distance of :math:`C_p x` to
+:math:`[l_p, u_p]` is a point of it), so the relaxed problem always has a solution. Each
+level's violation :math:`\|r_p\|^2` is the least achievable without increasing any higher
+level's (within the solver's tolerance ``eps_abs``, the row tolerance below and the
+:math:`\epsilon = 10^{-6}` weight of the task cost); among the commands with these violations,
+the last level picks the one of least task cost, up to a shift of the slacks of order epsilon
+times the rows' multipliers. When the hard problem is feasible every :math:`r` is 0 and the
+last level's optimum is the hard one's (scaling a cost does not move its minimiser) within that
+shift. It is not a guarantee of safety for the robot: a relaxed row is a constraint that did
+not hold, reported as such.
+
+How the peers do it: TSID's HQP levels above 0 are weighted costs, not constraints, and an
+infeasible level 0 is a solver failure; PlaCo's soft constraints are weighted costs; mink's
+limits are hard and an infeasible QP raises. A weighted sum of slacks (one QP) would trade a
+higher level's violation against a lower one's by the ratio of their weights; the cascade does
+not, at the price of one QP per level that needs it.
+"""
+
+from dataclasses import dataclass
+from functools import partial
+
+import numpy as np
+
+from controller_pkg.qp.proxqp_solver import ProxQpSolver
+from controller_pkg.qp.qp_problem import QpProblem
+
+#: Bounds at or beyond this magnitude are no bound (the builder's QP_INFINITY is 1e20).
+BOUNDLESS = 1e19
+#: Weight of the tasks' cost in the level QPs (it only keeps them strictly convex).
+TASK_WEIGHT = 1e-6
+#: A relaxed row's bound is moved by this fraction of its relaxation more (the last QP's
+#: feasible set must not be a sliver: with relaxations of 1e4 and only the absolute tolerance,
+#: ProxQP did not converge on it in 10 000 outer iterations).
+RELATIVE_ROW_TOLERANCE = 1e-3
+#: A row's gap after its level's QP below this fraction of the level's scale (the violation
+#: its rows may reach, >= the row's norm) is taken for none: it is the shift that TASK_WEIGHT
+#: and X_REGULARIZATION cause (about 1e-5 on unit rows).
+ZERO_RELAXATION = 1e-4
+#: Regularisation of x in the level QPs: the task cost times TASK_WEIGHT leaves eigenvalues of
+#: 1e-12, and ProxQP took 35-70 iterations on such level QPs from a cold start against 25-35
+#: with this (10-13 with 1e-4, but then the slacks grew by 10-17 %: 1-5 % here).
+X_REGULARIZATION = 1e-6
+#: Relative tolerance of the level QPs (their slacks reach 1e5: an absolute 1e-6 on their
+#: gradient is beyond double precision's reach in a few iterations).
+LEVEL_RELATIVE_TOLERANCE = 0.0
+#: Slack added to a relaxed row's bound for the levels below it and the last QP, in units of
+#: the normalised row (a distance in the decision space): the level's own solver tolerance.
+ROW_TOLERANCE = 1e-5
+
+
+@dataclass(frozen=True)
+class Relaxed:
+    """The relaxed solution of a cycle.
+
+    Attributes:
+        x: the solution of the last QP, shape (n,).
+        relaxation: by how much x violates each row of the hard problem's C, in the row's
+            units (0 where the row holds), shape (n_in,).
+        levels: the priority levels that were solved.
+        iterations: solver iterations over all the QPs.
+    """
+
+    x: np.ndarray
+    relaxation: np.ndarray
+    levels: tuple[int, ...]
+    iterations: int
+
+
+class LexicographicRelaxation:
+    """The cascade of slack QPs for one QP layout (persistent, warm-started per level).
+
+    Args:
+        make_solver: a factory of the QP solver of each level (ProxQP with the controller's
+            tolerance and iteration caps), called with ``eps_rel=LEVEL_RELATIVE_TOLERANCE``.
+    """
+
+    def __init__(self, make_solver):
+        self._make_solver = partial(make_solver, eps_rel=LEVEL_RELATIVE_TOLERANCE)
+        self._levels: dict[int, ProxQpSolver] = {}
+        self._last = make_solver()
+        self._layout = None
+        #: cycles whose last QP (the tasks') failed: the last level's x was used
+        self.task_stage_failures = 0
+
+    def reset(self) -> None:
+        """Forget the warm starts."""
+        for solver in self.solvers():
+            solver.reset()
+
+    def solvers(self):
+        """The solver of each priority level, then the last QP's."""
+        return (*self._levels.values(), self._last)
+
+    def _prepare(self, problem: QpProblem) -> None:
+        if self._layout == problem.layout:
+            return
+        self._layout = problem.layout
+        self.priority = problem.layout.row_priorities()
+        self.order = tuple(sorted({int(p) for p in self.priority} - {0}))
+        self._levels = {p: self._make_solver() for p in self.order}
+
+    def solve(self, problem: QpProblem, before_each=None) -> Relaxed | str:
+        """The relaxed solution of ``problem``, or the status text of the QP that failed.
+
+        Args:
+            problem: the hard QP (its rows' priorities are in its layout).
+            before_each: called with the solver before each of its solves (a time budget);
+                returns False to stop (the status is then "time budget exhausted").
+        """
+        self._prepare(problem)
+        p = problem
+        n = p.H.shape[0]
+        C, l, u = p.C, p.l, p.u
+        bounded = (l > -BOUNDLESS) | (u < BOUNDLESS)
+        norm = np.linalg.norm(C, axis=1)
+        norm[norm < 1e-9] = 1.0  # a zero row: its slack is in the row's units
+        relax = np.zeros(C.shape[0])
+        levels, iterations, x = [], 0, None
+        for level in self.order:
+            # every row of the level and of the levels above, bounded or not: fixed shapes,
+            # so each level's solver is warm-started from its previous cycle
+            rows = np.flatnonzero(self.priority == level)
+            if not np.any(bounded[rows]):
+                continue  # nothing to relax at this level
+            keep = np.flatnonzero(self.priority < level)
+            m, k = rows.size, keep.size
+            tol = np.where(self.priority[keep] > 0, ROW_TOLERANCE * norm[keep]
+                           + RELATIVE_ROW_TOLERANCE * relax[keep], 0.0)
+            # z = [x, s]: min |s|^2 / 2 + eps (x^T H x / 2 + g^T x), s one free slack per row
+            Hz = np.zeros((n + m, n + m))
+            Hz[:n, :n] = TASK_WEIGHT * p.H
+            Hz[range(n), range(n)] += X_REGULARIZATION
+            Hz[n:, n:] = np.eye(m)
+            gz = np.concatenate([TASK_WEIGHT * p.g, np.zeros(m)])
+            Az = np.hstack([p.A, np.zeros((p.A.shape[0], m))])
+            Cz = np.zeros((k + m, n + m))
+            Cz[:k, :n] = C[keep]
+            # the level's rows scaled by the violation they may reach (at the last level's x,
+            # or at 0): slacks of order 1, which the solver's absolute tolerance can meet
+            x0 = np.zeros(n) if x is None else x
+            c0 = C[rows] @ x0
+            scale = norm[rows] * max(1.0, float(np.max(np.maximum(
+                np.maximum(l[rows] - c0, c0 - u[rows]), 0.0) / norm[rows])))
+            Cz[k:, :n] = C[rows] / scale[:, None]
+            Cz[k:, n:] = np.eye(m)
+            lz = np.concatenate([l[keep] - relax[keep] - tol, l[rows] / scale])
+            uz = np.concatenate([u[keep] + relax[keep] + tol, u[rows] / scale])
+            solver = self._levels[level]
+            if before_each is not None and not before_each(solver):
+                return "time budget exhausted"
+            sol = solver.solve_arrays(Hz, gz, Az, p.b, Cz, np.maximum(lz, -BOUNDLESS),
+                                      np.minimum(uz, BOUNDLESS))
+            if isinstance(sol, str):
+                return f"relaxation level {level}: {sol}"
+            iterations += sol.iterations
+            x = sol.x[:n]
+            # the relaxation is what x does to the rows, not what the slack says: a level QP
+            # that met its tolerance on slacks of 1e5 may not have met it on x
+            cx = C @ x
+            gap = np.maximum(np.maximum(l - cx, cx - u), 0.0)
+            if np.any(gap[keep] > relax[keep] + 2 * tol + 1e-6 * norm[keep]):
+                return f"relaxation level {level}: inaccurate (a higher level's row moved)"
+            # below ZERO_RELAXATION of the level's scale, a gap is the regularisation's shift
+            relax[rows] = np.where(bounded[rows] & (gap[rows] > ZERO_RELAXATION * scale),
+                                   gap[rows], 0.0)
+            levels.append(level)
+        # the last QP: the tasks' cost on the bounds moved by each row's relaxation (the rows
+        # that hold keep their bounds: with nothing relaxed, it is the hard QP)
+        soft = self.priority > 0
+        tol = np.where(relax > 0, ROW_TOLERANCE * norm + RELATIVE_ROW_TOLERANCE * relax, 0.0)
+        # (without time left, or when it fails, the last level's x: every row relaxed as it
+        # should be, the tasks only as its regularisation allows)
+        if before_each is None or before_each(self._last):
+            sol = self._last.solve_arrays(p.H, p.g, p.A, p.b, C,
+                                          np.maximum(l - relax - tol, -BOUNDLESS),
+                                          np.minimum(u + relax + tol, BOUNDLESS))
+            if not isinstance(sol, str):
+                iterations += sol.iterations
+                x = sol.x
+            else:
+                self.task_stage_failures += 1
+        if x is None:
+            return "infeasible, and no row to relax: the equalities, friction cones and " \
+                "torque limits cannot hold together"
+        cx = C @ x
+        violation = np.maximum(np.maximum(l - cx, cx - u), 0.0)
+        violation[~bounded | ~soft] = 0.0
+        return Relaxed(x, violation, tuple(levels), iterations)
