@@ -59,6 +59,14 @@ sim_bridge:
     servo.upper_body.armature: 0.2
     # extra control periods between a command and its application (1: the one-period delay of a real robot's servo bus); range [0, 10]
     actuation_delay: 0
+    # joint_commands: sensor_msgs/JointState commands by name on /joint_commands; ros2_control: what a ros2_control robot offers (Float64MultiArray q* on /<ros2_control.controller_name>/commands in ros2_control.joints order, /joint_states and the IMU as its broadcasters publish them); one of joint_commands, ros2_control
+    command_interface: "joint_commands"
+    # ros2_control: name of the forward_command_controller (its topic is /<name>/commands)
+    ros2_control.controller_name: "forward_position_controller"
+    # ros2_control: joint order of the commands and of /joint_states ([''] = the model's order)
+    ros2_control.joints: [""]
+    # ros2_control: topic of the imu_sensor_broadcaster's sensor_msgs/Imu
+    ros2_control.imu_topic: "/imu_sensor_broadcaster/imu"
     # largest |q* - measured q| per joint [rad]: larger steps are clamped to it and counted; 0 disables the clamp; range [0.0, 10.0]
     command.max_step: 0.1
     # throttle of the warnings, per kind (rejection, clamp, missed deadline, late command, overrun, ...) [s]; range [0.0, 60.0]

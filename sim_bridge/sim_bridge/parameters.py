@@ -112,6 +112,19 @@ PARAMETERS: tuple[Param, ...] = (
           0.0, 100.0),
     Param("actuation_delay", 0, "extra control periods between a command and its "
           "application (1: the one-period delay of a real robot's servo bus)", 0, 10),
+    # command interface
+    Param("command_interface", "joint_commands", "joint_commands: sensor_msgs/JointState "
+          "commands by name on /joint_commands; ros2_control: what a ros2_control robot "
+          "offers (Float64MultiArray q* on /<ros2_control.controller_name>/commands in "
+          "ros2_control.joints order, /joint_states and the IMU as its broadcasters publish "
+          "them)", choices=("joint_commands", "ros2_control")),
+    Param("ros2_control.controller_name", "forward_position_controller",
+          "ros2_control: name of the forward_command_controller (its topic is "
+          "/<name>/commands)"),
+    Param("ros2_control.joints", [""], "ros2_control: joint order of the commands and of "
+          "/joint_states ([''] = the model's order)"),
+    Param("ros2_control.imu_topic", "/imu_sensor_broadcaster/imu",
+          "ros2_control: topic of the imu_sensor_broadcaster's sensor_msgs/Imu"),
     # commands
     Param("command.max_step", 0.1, "largest |q* - measured q| per joint [rad]: larger steps "
           "are clamped to it and counted; 0 disables the clamp", 0.0, 10.0),

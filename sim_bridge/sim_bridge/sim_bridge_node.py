@@ -30,6 +30,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
@@ -38,8 +39,9 @@ from sim_bridge.diagnostics import DiagnosticWindow, Throttle
 from sim_bridge.driver import TimedCommand
 from sim_bridge.errors import SimulatorConfigurationError, SimulatorError
 from sim_bridge.lockstep_driver import LockstepDriver
-from sim_bridge.parameters import PARAMETERS, load_robot, simulator_config, validate
+from sim_bridge.parameters import PARAMETERS, load_robot, names, simulator_config, validate
 from sim_bridge.realtime_driver import RealtimeDriver
+from sim_bridge.ros2_control_layout import Ros2ControlLayout
 from sim_bridge.simulator import Simulator
 
 #: Re-publication period of state 0 while waiting for a first command (lockstep) [s].
@@ -129,13 +131,24 @@ class SimBridgeNode(Node):
         self._lock = threading.Lock()
 
         qos = QoSProfile(depth=10)
-        self._pub_js = self.create_publisher(JointState, "joint_states", qos)
-        self._pub_imu = self.create_publisher(Imu, "imu", qos)
+        # ros2_control: the topics of a forward_command_controller, joint_state_broadcaster and
+        # imu_sensor_broadcaster; otherwise the project's own
+        self.layout = None
+        if p["command_interface"] == "ros2_control":
+            self.layout = Ros2ControlLayout(self.joint_names, names(p["ros2_control.joints"]))
+            self._pub_js = self.create_publisher(JointState, "/joint_states", qos)
+            self._pub_imu = self.create_publisher(Imu, p["ros2_control.imu_topic"], qos)
+            self.create_subscription(
+                Float64MultiArray, f"/{p['ros2_control.controller_name']}/commands",
+                self._on_forward_command, qos)
+        else:
+            self._pub_js = self.create_publisher(JointState, "joint_states", qos)
+            self._pub_imu = self.create_publisher(Imu, "imu", qos)
+            self.create_subscription(JointState, "joint_commands", self._on_command, qos)
         self._pub_clock = self.create_publisher(Clock, "/clock", qos)
         self._pub_gt_base = self.create_publisher(Odometry, "sim/ground_truth/base", qos)
         self._pub_gt_joints = self.create_publisher(JointState, "sim/ground_truth/joints", qos)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
-        self.create_subscription(JointState, "joint_commands", self._on_command, qos)
         self.create_service(Trigger, "sim/reset", self._on_reset)
         self.create_service(SetBool, "sim/pause", self._on_pause)
         self._build_messages(robot)
@@ -198,7 +211,13 @@ class SimBridgeNode(Node):
         # fixed names: serialized from a CDR template (rclpy's conversion of 32 names costs
         # more than the rest of the publication)
         fields = ("position", "velocity") if self.publish_velocities else ("position",)
-        self._js_bytes = JointStateSerializer(self.joint_names, fields)
+        if self.layout is not None:
+            # as joint_state_broadcaster: all three arrays, NaN for an interface the joint lacks
+            self._js_bytes = JointStateSerializer(self.layout.names,
+                                                  frame_id=self.sim.mj.root_body)
+        else:
+            self._js_bytes = JointStateSerializer(self.joint_names, fields)
+        self._state_ns = 0  # stamp of the last state published
         self._gt_bytes = JointStateSerializer(self.joint_names)
         self._last_js = b""
 
@@ -212,6 +231,10 @@ class SimBridgeNode(Node):
         joints = sim.read_joints(self.publish_velocities)
         arrays = (joints.position,) if joints.velocity is None else (joints.position,
                                                                      joints.velocity)
+        if self.layout is not None:
+            nan = np.full(self.sim.n, np.nan)
+            arrays = tuple(self.layout.to_interface(a) for a in (*arrays, nan, nan)[:3])
+        self._state_ns = sim.time_ns
         js = self._last_js = self._js_bytes.serialize(sec, nanosec, *arrays)
         imu = sim.read_imu()
         m = self._imu
@@ -252,8 +275,18 @@ class SimBridgeNode(Node):
     # ------------------------------------------------------------------ commands
     def _on_command(self, msg: JointState) -> None:
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        command = TimedCommand(tuple(msg.name), np.array(msg.position, dtype=float),
-                               np.array(msg.velocity, dtype=float), stamp, time.monotonic())
+        self._submit(TimedCommand(tuple(msg.name), np.array(msg.position, dtype=float),
+                                  np.array(msg.velocity, dtype=float), stamp, time.monotonic()))
+
+    def _on_forward_command(self, msg: Float64MultiArray) -> None:
+        """A forward command: q* in the layout's order; it answers the last state published.
+
+        Unstamped, so lockstep matches by order (the controller answers each state once).
+        """
+        self._submit(TimedCommand(self.layout.names, np.array(msg.data, dtype=float),
+                                  np.empty(0), self._state_ns, time.monotonic()))
+
+    def _submit(self, command: TimedCommand) -> None:
         if self._thread is not None:
             self.driver.submit(command)  # the pacing thread takes it
             return

@@ -2,7 +2,9 @@
 
 Each /joint_states message runs one control cycle: estimate (with the first /imu sample not
 older than the state, so that a lockstep run is reproducible), build and solve the QP, publish
-/joint_commands stamped with the state's stamp (so a lockstep simulator matches it),
+/joint_commands stamped with the state's stamp (so a lockstep simulator matches it; or, with
+``command_interface: forward_command``, q* to a ros2_control forward controller, see
+:mod:`controller_pkg.ros.command_output`),
 /controller/constraints, /controller/status and /controller/estimated_base.
 A failed cycle (bad sensor data, QP failure) holds the last valid command, is counted and
 reported, and the next cycle tries again.
@@ -38,8 +40,8 @@ from controller_pkg.config import build_controller
 from controller_pkg.errors import ConfigurationError, ControllerError
 from controller_pkg.robot_model import JVRC1_FINGER_JOINTS, RobotModel
 from controller_pkg.ros import conversions as conv
+from controller_pkg.ros.command_output import INTERFACES, make_output
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
-from controller_pkg.ros.joint_state_serializer import JointStateSerializer
 from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
 from controller_pkg.safety.fault_log import FaultLog
 from controller_pkg.safety.stamp_monitor import StampMonitor, StampVerdict
@@ -56,7 +58,8 @@ DEFAULT_TASKS = {
 #: The node's own parameters (the controller configuration is under CONFIG_PREFIXES).
 NODE_PARAMETERS = ("robot.urdf_path", "robot.package_dirs", "robot.locked_joints",
                    "robot.imu_frame", "targets.max_distance", "publish_constraints", "sync_imu",
-                   "log_throttle")
+                   "log_throttle", "command_interface", "forward_command.topic",
+                   "forward_command.joints", "imu_topic")
 
 #: Kinds of FaultLog event that are rejected inputs (the others are faults and holds).
 REJECTION_KINDS = ("input", "imu", "target", "bound", "joint_states", "stamp")
@@ -113,16 +116,19 @@ class QpControllerNode(Node):
         self.last_stamp = None
         self.last_answer = None
 
-        self.pub_cmd = self.create_publisher(JointState, "/joint_commands", 10)
-        self._command_bytes = JointStateSerializer(robot.joint_names)
-        self._hold_bytes = JointStateSerializer(robot.joint_names, ("position", "velocity"))
+        self.output = make_output(
+            self.get_parameter("command_interface").value, robot.joint_names,
+            self.get_parameter("forward_command.topic").value,
+            [j for j in self.get_parameter("forward_command.joints").value if j])
+        self.pub_cmd = self.create_publisher(self.output.msg_type, self.output.topic, 10)
         self.pub_constraints = self.create_publisher(
             ConstraintStateArray, "/controller/constraints", 10)
         self.pub_status = self.create_publisher(ControllerStatus, "/controller/status", 10)
         self.pub_base = self.create_publisher(Odometry, "/controller/estimated_base", 10)
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(JointState, "/joint_states", self.on_joint_states, reliable)
-        self.create_subscription(Imu, "/imu", self.on_imu, reliable)
+        self.create_subscription(Imu, self.get_parameter("imu_topic").value, self.on_imu,
+                                 reliable)
         # deep queues: a timeline may send many stamped commands at once
         self.create_subscription(BoundCommand, "/controller/bounds", self.on_bound, 100)
         for name, task in self.tasks.items():
@@ -162,6 +168,15 @@ class QpControllerNode(Node):
             "run each cycle with the first IMU sample not older than its joint state (a "
             "reproducible lockstep run); false: with the latest sample (an IMU slower than the "
             "joint states)", read_only=False))
+        self.declare_parameter("command_interface", "joint_commands", desc(
+            f"where commands go: {' or '.join(INTERFACES)} (a ros2_control "
+            "forward_command_controller: Float64MultiArray of q* on forward_command.topic)"))
+        self.declare_parameter("forward_command.topic", "/forward_position_controller/commands",
+                               desc("commands topic of the ros2_control forward controller"))
+        self.declare_parameter("forward_command.joints", [""], desc(
+            "joint order of the forward controller's commands ([''] = the model's order)"))
+        self.declare_parameter("imu_topic", "/imu", desc(
+            "sensor_msgs/Imu input (an imu_sensor_broadcaster: /<name>/imu)"))
         self.declare_parameter("log_throttle", 1.0, desc(
             "minimum time between two identical warnings [s]", 0.0, 60.0, read_only=False))
         # Read once here and kept current by on_set_parameters: not looked up every cycle.
@@ -377,8 +392,9 @@ class QpControllerNode(Node):
         previous = self.last_stamp
         verdict = self.stamps.classify(_ns(key))
         if verdict is StampVerdict.REPEAT:
-            # The same state again (a lockstep sim re-publishes until answered): same answer.
-            if self.last_answer is not None:
+            # The same state again (a lockstep sim re-publishes until answered): same answer;
+            # not over forward_command, whose unstamped answer would be taken for the next state.
+            if self.last_answer is not None and self.output.msg_type is JointState:
                 self.pub_cmd.publish(self.last_answer)
             return
         if verdict is StampVerdict.REJECT:
@@ -443,7 +459,7 @@ class QpControllerNode(Node):
             self._publish_hold(stamp, str(exc), time.perf_counter() - t_start)
             return
         c = result.command
-        self._answer(self._command_bytes.serialize(stamp.sec, stamp.nanosec, c.q, c.qd, c.tau))
+        self._answer(self.output.message(stamp, c.q, c.qd, c.tau))
         if self.options["publish_constraints"]:
             self.pub_constraints.publish(conv.constraint_states(stamp, result.constraints))
         self.pub_base.publish(conv.estimated_base(stamp, result.state.q, result.state.v))
@@ -479,7 +495,7 @@ class QpControllerNode(Node):
         Both publish during the discovery delay (a fraction of a second); the one that had run
         for fewer than SECOND_CONTROLLER_CYCLES cycles stops commanding and says so.
         """
-        infos = self.get_publishers_info_by_topic("/joint_commands")
+        infos = self.get_publishers_info_by_topic(self.output.topic)
         # this node's own publisher is one of them (another controller may share its name)
         others = infos[1:] if len(infos) > 1 else []
         if not others or self.refused:
@@ -489,10 +505,10 @@ class QpControllerNode(Node):
         names = ", ".join(sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}"
                                   for i in infos}))
         if self.cycles < SECOND_CONTROLLER_CYCLES:
-            self.refused = (f"{len(infos)} publishers of /joint_commands ({names}): this "
+            self.refused = (f"{len(infos)} publishers of {self.output.topic} ({names}): this "
                             "controller came second and does not command the robot")
             self.get_logger().error(self.refused)
-        self._warn(f"{len(infos)} publishers of /joint_commands ({names})",
+        self._warn(f"{len(infos)} publishers of {self.output.topic} ({names})",
                    "second_controller")
 
     def _imu_outliers(self) -> int:
@@ -526,11 +542,10 @@ class QpControllerNode(Node):
         """Answer the state with the last valid command (or the measured posture)."""
         last = self.controller.last_command
         if last is not None:
-            self._answer(self._command_bytes.serialize(stamp.sec, stamp.nanosec, last.q, last.qd,
-                                                       last.tau))
+            self._answer(self.output.message(stamp, last.q, last.qd, last.tau))
         elif self.last_q_measured is not None:
             q = self.last_q_measured
-            self._answer(self._hold_bytes.serialize(stamp.sec, stamp.nanosec, q, 0.0 * q))
+            self._answer(self.output.message(stamp, q, 0.0 * q))
         code = ControllerStatus.QP_NOT_RUN if "waiting" in reason else ControllerStatus.QP_ERROR
         total = elapsed
         if total > self.dt:
