@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from veth_link import VethLink, unavailable
+from veth_link import LOOPBACK, VethLink, unavailable
 
 REASON = unavailable()
 pytestmark = pytest.mark.skipif(bool(REASON), reason=f"netns test: {REASON}")
@@ -91,34 +91,36 @@ def test_closed_loop_runs_across_the_link_and_stays_on_it(link):
         assert hosts <= {side.address, "239.255.0.1"}, (name, sockets[name])
 
 
-def _talker(link, side, over_link: bool, name: str):
-    return link.start(side, [_exe("constraint_talker"), "--ros-args", "-p", "rate_hz:=50.0",
-                             "-p", "count:=0"], name, over_link)
-
-
-def _heard(link, side, over_link: bool, seconds: float = 6.0) -> int:
-    out = link.run(side, [sys.executable, str(PROBE), "listen", str(seconds)],
-                   timeout=seconds + 60, over_link=over_link)
+def _heard(link, talker_side, talker_dds, listener_side, listener_dds,
+           seconds: float = 6.0) -> int:
+    """How many messages a listener hears from constraint_talker (50 Hz) in ``seconds``."""
+    link.start(talker_side, [_exe("constraint_talker"), "--ros-args", "-p", "rate_hz:=50.0",
+                             "-p", "count:=0"], "talker", talker_dds)
+    try:
+        out = link.run(listener_side, [sys.executable, str(PROBE), "listen", str(seconds)],
+                       timeout=seconds + 60, dds=listener_dds)
+    finally:
+        link.stop()
     return json.loads(out.strip().splitlines()[-1])["status"]
 
 
 def test_loopback_defaults_are_not_heard_across_the_link(link):
     a, b = link.a, link.b
     # control: over the link, a listener in b hears a talker in a
-    _talker(link, a, True, "talker_link")
-    try:
-        assert _heard(link, b, True) >= 20
-    finally:
-        link.stop()
-    # a talker on the loopback defaults in a is not heard by b over the link ...
-    _talker(link, a, False, "talker_loopback")
-    try:
-        assert _heard(link, b, True) == 0
-    finally:
-        link.stop()
-    # ... and a node on the loopback defaults in a hears nothing of b's talker on the link
-    _talker(link, b, True, "talker_link_b")
-    try:
-        assert _heard(link, a, False) == 0
-    finally:
-        link.stop()
+    assert _heard(link, a, None, b, None) >= 20
+    # a talker on the loopback defaults is not heard over the link, and a listener on them
+    # hears nothing of a talker on the link
+    assert _heard(link, a, LOOPBACK, b, None) == 0
+    assert _heard(link, b, None, a, LOOPBACK) == 0
+
+
+def test_a_participant_on_the_other_interface_is_not_heard(link):
+    """On one machine (namespace a: lo and the veth), a participant bound to the veth address
+    only that sends its discovery to 127.0.0.1 on purpose is not heard by a node on the loopback
+    defaults, nor hears it (packets from another interface are not accepted)."""
+    a = link.a
+    # SYSTEM_DEFAULT: the rmw adds nothing to the profile (no multicast announcement)
+    other = (link.render(a.address, "127.0.0.1"), "SYSTEM_DEFAULT")
+    assert _heard(link, a, other, a, other) >= 20  # control: it talks on its interface
+    assert _heard(link, a, other, a, LOOPBACK) == 0
+    assert _heard(link, a, LOOPBACK, a, other) == 0

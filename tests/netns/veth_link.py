@@ -4,7 +4,8 @@ Each namespace has only ``lo`` and its end of the veth, with a private 10.x addr
 a process in one says to the other crosses that link and nothing else (no route leaves a
 namespace). Processes run through ``ip netns exec`` with the documented several-machine
 settings (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET and ros_ws/fastdds_veth.xml.in rendered for the
-side's address), or with the project's loopback defaults to check they are not heard.
+side's address), or with other DDS settings (the project's loopback defaults, to check they are
+not heard).
 """
 
 import os
@@ -16,7 +17,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATE = ROOT / "ros_ws" / "fastdds_veth.xml.in"
-LOOPBACK_PROFILE = ROOT / "ros_ws" / "fastdds_loopback.xml"
+#: The project's defaults: loopback profile, LOCALHOST discovery.
+LOOPBACK = (ROOT / "ros_ws" / "fastdds_loopback.xml", "LOCALHOST")
 
 
 def unavailable() -> str:
@@ -83,37 +85,41 @@ class VethLink:
             raise
 
     def _side(self, namespace, interface, address, peer) -> Side:
-        profile = self.workdir / f"fastdds_{namespace}.xml"
+        return Side(namespace, interface, address, self.render(address, peer))
+
+    def render(self, address: str, peer: str) -> Path:
+        """The veth profile rendered for ``address`` with ``peer`` as initial peer."""
+        profile = self.workdir / f"fastdds_{address}_{peer}.xml"
         profile.write_text(TEMPLATE.read_text().replace("@ADDRESS@", address)
                            .replace("@PEER@", peer))
-        return Side(namespace, interface, address, profile)
+        return profile
 
-    def env(self, side: Side, over_link: bool = True) -> dict:
-        """The environment of a process on ``side``: the several-machine settings, or
-        (``over_link`` False) the project's loopback defaults."""
+    def env(self, side: Side, dds: tuple[Path, str] | None = None) -> dict:
+        """The environment of a process on ``side``: the several-machine settings (``dds``
+        None), or ``dds`` = (profile, ROS_AUTOMATIC_DISCOVERY_RANGE), e.g. ``LOOPBACK``."""
         env = os.environ.copy()
-        profile = side.profile if over_link else LOOPBACK_PROFILE
-        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET" if over_link else "LOCALHOST"
+        profile, discovery = dds or (side.profile, "SUBNET")
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = discovery
         env["FASTDDS_DEFAULT_PROFILES_FILE"] = env["FASTRTPS_DEFAULT_PROFILES_FILE"] = \
             str(profile)
         env["ROS_LOG_DIR"] = str(self.workdir / "ros_log")
         env.pop("ROS_STATIC_PEERS", None)
         return env
 
-    def start(self, side: Side, argv: list[str], name: str, over_link: bool = True):
+    def start(self, side: Side, argv: list[str], name: str, dds=None):
         """Start ``argv`` in ``side``'s namespace; its output goes to ``workdir/name.log``."""
         log = open(self.workdir / f"{name}.log", "w")  # noqa: SIM115 (closed by the child's end)
         proc = subprocess.Popen(["ip", "netns", "exec", side.namespace, *argv],
-                                env=self.env(side, over_link), stdout=log,
+                                env=self.env(side, dds), stdout=log,
                                 stderr=subprocess.STDOUT, start_new_session=True)
         log.close()
         self.processes.append(proc)
         return proc
 
-    def run(self, side: Side, argv: list[str], timeout: float, over_link: bool = True) -> str:
+    def run(self, side: Side, argv: list[str], timeout: float, dds=None) -> str:
         """Run ``argv`` in ``side``'s namespace to completion; its stdout."""
         out = subprocess.run(["ip", "netns", "exec", side.namespace, *argv], check=False,
-                             env=self.env(side, over_link), capture_output=True, text=True,
+                             env=self.env(side, dds), capture_output=True, text=True,
                              timeout=timeout)
         if out.returncode != 0:
             raise RuntimeError(f"{argv[:3]} in {side.namespace} exited {out.returncode}: "
