@@ -7,6 +7,7 @@
 #   UDPv4 on 127.0.0.1. To run nodes on several machines, override both on purpose *before*
 #   sourcing (see README, "Running on several machines"):
 #   export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET; export FASTDDS_DEFAULT_PROFILES_FILE=/your/profile.xml
+#   (ros_ws/fastdds_veth.xml.in, rendered with the machine's address on the link, is one)
 # ROS_DOMAIN_ID: kept when already set, otherwise a random one (1..100) is chosen, so two runs
 # do not cross-talk; export the same value in every terminal that must see the others.
 
