@@ -138,3 +138,18 @@ def test_sim_rejects_a_command_of_the_wrong_length_and_holds(ros_context, execut
     assert loop.run_for(0.5)  # the watchdog holds the last valid command
     assert loop.sim.missed_deadlines - missed >= 99
     assert abs(loop.truth.q()[2] - loop.truth.base[0].pose.pose.position.z) < 5e-3
+
+
+def test_stands_in_real_time_through_forward_command(ros_context, executor):
+    """Real time (a robot's controller_manager): each command answers the last state."""
+    loop = _loop(ros_context, executor, {"mode": "realtime", "realtime": {"pacing": "executor"}})
+    assert loop.run_for(0.5)
+    z0 = loop.truth.q()[2]
+    assert loop.run_for(2.0)
+    print(f"real time: {loop.sim.commands_accepted} commands for {loop.sim.steps} steps, "
+          f"{loop.sim.missed_deadlines} missed, {loop.sim.late_commands} late, "
+          f"{loop.sim.stale_commands} stale")
+    assert abs(loop.truth.q()[2] - z0) < 5e-3
+    assert loop.sim.rejected_commands == 0
+    # the commands are taken (answering the last state), not dropped as stale
+    assert loop.sim.commands_accepted >= 0.5 * loop.sim.steps
