@@ -140,12 +140,13 @@ class LexicographicRelaxation:
         relax = np.zeros(C.shape[0])
         levels, iterations, x = [], 0, None
         for level in self.order:
-            # every row of the level and of the levels above, bounded or not: fixed shapes,
-            # so each level's solver is warm-started from its previous cycle
-            rows = np.flatnonzero(self.priority == level)
-            if not np.any(bounded[rows]):
+            # the bounded rows of the level and of the levels above: the shapes change with the
+            # active set only, and each level's solver is warm-started while they do not
+            # (every row, bounded or not, made the QPs twice as large: 1.1 ms a solve)
+            rows = np.flatnonzero((self.priority == level) & bounded)
+            if rows.size == 0:
                 continue  # nothing to relax at this level
-            keep = np.flatnonzero(self.priority < level)
+            keep = np.flatnonzero((self.priority < level) & bounded)
             m, k = rows.size, keep.size
             tol = np.where(self.priority[keep] > 0, ROW_TOLERANCE * norm[keep]
                            + RELATIVE_ROW_TOLERANCE * relax[keep], 0.0)
@@ -184,8 +185,7 @@ class LexicographicRelaxation:
             if np.any(gap[keep] > relax[keep] + 2 * tol + 1e-6 * norm[keep]):
                 return f"relaxation level {level}: inaccurate (a higher level's row moved)"
             # below ZERO_RELAXATION of the level's scale, a gap is the regularisation's shift
-            relax[rows] = np.where(bounded[rows] & (gap[rows] > ZERO_RELAXATION * scale),
-                                   gap[rows], 0.0)
+            relax[rows] = np.where(gap[rows] > ZERO_RELAXATION * scale, gap[rows], 0.0)
             levels.append(level)
         # the last QP: the tasks' cost on the bounds moved by each row's relaxation (the rows
         # that hold keep their bounds: with nothing relaxed, it is the hard QP)
