@@ -8,7 +8,7 @@ PYTHON="${PYTHON:-python3.11}"
 VENV="$ROOT/.venv"
 LOCK="$ROOT/requirements/lock.txt"
 WS="$ROOT/ros_ws"
-PACKAGES=(constraint_msgs controller_pkg sim_bridge)
+PACKAGES=(constraint_msgs tf2_msgs controller_pkg sim_bridge)
 
 step() { printf '\n[setup] %s\n' "$*"; }
 fail() {

@@ -86,6 +86,7 @@ class RobotModel:
         if not os.path.isfile(urdf_path):
             raise ModelLoadError(f"URDF file not found: {urdf_path}")
         self.urdf_path = urdf_path
+        self.package_dirs = tuple(package_dirs)
         try:
             full, collision, _ = pin.buildModelsFromUrdf(
                 urdf_path, list(package_dirs), pin.JointModelFreeFlyer(),

@@ -168,6 +168,9 @@ PARAMETERS: tuple[Param, ...] = (
     # outputs
     Param("ground_truth.decimation", 1, "publish ground truth every N control periods",
           1, 1000),
+    Param("tf.rate", 50.0, "publication rate of /tf (world -> every link, from the ground "
+          "truth; for viewers) in sim time [Hz]; 0: none", 0.0, 1000.0),
+    Param("tf.frame_prefix", "", "prefix of the link frames on /tf (e.g. 'sim/')"),
     Param("diagnostics.period", 1.0, "period of the /diagnostics status (counters) [s]; "
           "0: none", 0.0, 60.0),
 )

@@ -2,9 +2,10 @@
 
 Publishes, at the control rate, what a position-controlled humanoid's drivers publish
 (``joint_states``: encoders, ``imu``, ``/clock``) plus ground truth for evaluation
-(``sim/ground_truth/base``, ``sim/ground_truth/joints``) and its counters on ``/diagnostics``,
-and applies ``joint_commands``. When to advance is the driver's business
-(``sim_bridge.lockstep_driver``: on the answer, with a wall-clock watchdog;
+(``sim/ground_truth/base``, ``sim/ground_truth/joints``), what a viewer draws (``/tf`` of
+every link from the ground truth at ``tf.rate``, the latched ``/robot_description``) and its
+counters on ``/diagnostics``, and applies ``joint_commands``. When to advance is the
+driver's business (``sim_bridge.lockstep_driver``: on the answer, with a wall-clock watchdog;
 ``sim_bridge.realtime_driver``: on an absolute wall-clock schedule, in a dedicated pacing thread
 or on a timer of the executor, late commands applied when they arrive); what a command may do is
 the command guard's (``sim_bridge.command_guard``). The node declares parameters, converts
@@ -35,6 +36,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.joint_state_serializer import JointStateSerializer
+from controller_pkg.ros.visualization_publisher import LinkTfPublisher, publish_robot_description
 from sim_bridge.diagnostics import DiagnosticWindow, Throttle
 from sim_bridge.driver import TimedCommand
 from sim_bridge.errors import SimulatorConfigurationError, SimulatorError
@@ -152,6 +154,9 @@ class SimBridgeNode(Node):
         self.create_service(Trigger, "sim/reset", self._on_reset)
         self.create_service(SetBool, "sim/pause", self._on_pause)
         self._build_messages(robot)
+        self._tf = LinkTfPublisher(self, robot, p["tf.rate"], p["tf.frame_prefix"])
+        self._q_true = robot.q_reference.copy()
+        self._pub_description = publish_robot_description(self, robot)
 
         pacing = ""
         if self.lockstep:
@@ -252,6 +257,8 @@ class SimBridgeNode(Node):
         self._pub_clock.publish(self._clock_msg)
         if sim.step_count % self.gt_decimation == 0:
             self._publish_ground_truth(stamp)
+        if self._tf.due(sim.time_ns):
+            self._publish_tf(stamp)
 
     def _publish_ground_truth(self, stamp: Time) -> None:
         gt = self.sim.ground_truth()
@@ -266,6 +273,12 @@ class SimBridgeNode(Node):
         self._pub_gt_base.publish(b)
         self._pub_gt_joints.publish(self._gt_bytes.serialize(
             stamp.sec, stamp.nanosec, gt.position, gt.velocity, gt.effort))
+
+    def _publish_tf(self, stamp: Time) -> None:
+        gt = self.sim.ground_truth()
+        q = self._q_true
+        q[0:3], q[3:7], q[7:] = gt.base_position, gt.base_orientation_xyzw, gt.position
+        self._tf.publish(stamp, self._tf.links.at(q))
 
     def _republish_state(self) -> None:
         self._pub_js.publish(self._last_js)

@@ -10,6 +10,16 @@ from controller_pkg.kinematics import KinematicsState, make_kinematics
 from controller_pkg.robot_model import RobotModel
 
 
+def support_hull(contacts, kin: KinematicsState) -> np.ndarray:
+    """Ground-plane hull of the contacts' sole corners at ``kin``, counter-clockwise, (k, 2)."""
+    corners = []
+    for c in contacts:
+        sole = kin.data.oMi[c.joint_id] * c.joint_to_sole
+        corners.extend((sole.rotation @ p + sole.translation)[:2] for p in c.corners)
+    points = np.array(corners)
+    return points[ConvexHull(points).vertices]
+
+
 class SupportPolygon(ComPolygon):
     r"""The CoM's ground projection inside the convex hull of the sole corners, shrunk by a margin.
 
@@ -37,12 +47,7 @@ class SupportPolygon(ComPolygon):
         super().__init__(name, robot, self._hull(kin), margin)
 
     def _hull(self, kin: KinematicsState) -> np.ndarray:
-        corners = []
-        for c in self.contacts:
-            sole = kin.data.oMi[c.joint_id] * c.joint_to_sole
-            corners.extend((sole.rotation @ p + sole.translation)[:2] for p in c.corners)
-        points = np.array(corners)
-        return points[ConvexHull(points).vertices]  # counter-clockwise in 2-D
+        return support_hull(self.contacts, kin)
 
     def reset(self, robot: RobotModel, kin: KinematicsState) -> None:
         """Take the polygon from the feet where the (re)started controller estimates them."""

@@ -5,7 +5,9 @@ older than the state, so that a lockstep run is reproducible), build and solve t
 /joint_commands stamped with the state's stamp (so a lockstep simulator matches it; or, with
 ``command_interface: forward_command``, q* to a ros2_control forward controller, see
 :mod:`controller_pkg.ros.command_output`),
-/controller/constraints, /controller/status and /controller/estimated_base.
+/controller/constraints, /controller/status and /controller/estimated_base, then, at their
+own rates (``tf.rate``, ``markers.rate``), /tf of the estimated links under ``tf.frame_prefix``
+and /controller/markers.
 A failed cycle (bad sensor data, QP failure) holds the last valid command, is counted and
 reported, and the next cycle tries again.
 
@@ -43,9 +45,11 @@ from controller_pkg.ros import conversions as conv
 from controller_pkg.ros.command_output import INTERFACES, make_output
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
+from controller_pkg.ros.visualization_publisher import LinkTfPublisher, MarkerPublisher
 from controller_pkg.safety.fault_log import FaultLog
 from controller_pkg.safety.stamp_monitor import StampMonitor, StampVerdict
 from controller_pkg.schedule import EventSchedule
+from controller_pkg.visualization import ConstraintMarkers
 
 #: Controller configuration used when the params file has no ``tasks``: stand and hold both
 #: hands where they are (their targets come by topic).
@@ -59,7 +63,8 @@ DEFAULT_TASKS = {
 NODE_PARAMETERS = ("robot.urdf_path", "robot.package_dirs", "robot.locked_joints",
                    "robot.imu_frame", "targets.max_distance", "publish_constraints", "sync_imu",
                    "log_throttle", "command_interface", "forward_command.topic",
-                   "forward_command.joints", "imu_topic")
+                   "forward_command.joints", "imu_topic", "tf.rate", "tf.frame_prefix",
+                   "markers.rate")
 
 #: Kinds of FaultLog event that are rejected inputs (the others are faults and holds).
 REJECTION_KINDS = ("input", "imu", "target", "bound", "joint_states", "stamp")
@@ -125,6 +130,12 @@ class QpControllerNode(Node):
             ConstraintStateArray, "/controller/constraints", 10)
         self.pub_status = self.create_publisher(ControllerStatus, "/controller/status", 10)
         self.pub_base = self.create_publisher(Odometry, "/controller/estimated_base", 10)
+        param = self.get_parameter
+        self.tf = LinkTfPublisher(self, robot, param("tf.rate").value,
+                                  param("tf.frame_prefix").value)
+        self.markers = MarkerPublisher(self, ConstraintMarkers(
+            robot, self.controller.builder.constraints, self.controller.builder.contacts),
+            param("markers.rate").value)
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(JointState, "/joint_states", self.on_joint_states, reliable)
         self.create_subscription(Imu, self.get_parameter("imu_topic").value, self.on_imu,
@@ -179,6 +190,12 @@ class QpControllerNode(Node):
             "sensor_msgs/Imu input (an imu_sensor_broadcaster: /<name>/imu)"))
         self.declare_parameter("log_throttle", 1.0, desc(
             "minimum time between two identical warnings [s]", 0.0, 60.0, read_only=False))
+        self.declare_parameter("tf.rate", 50.0, desc(
+            "rate of /tf of the estimated links (stamps' time) [Hz]; 0: none", 0.0, 1000.0))
+        self.declare_parameter("tf.frame_prefix", "estimated/", desc(
+            "prefix of the estimated link frames on /tf (apart from the simulator's)"))
+        self.declare_parameter("markers.rate", 10.0, desc(
+            "rate of /controller/markers (stamps' time) [Hz]; 0: none", 0.0, 1000.0))
         # Read once here and kept current by on_set_parameters: not looked up every cycle.
         self.options = {n: self.get_parameter(n).value for n in RUNTIME_OPTIONS}
 
@@ -464,6 +481,11 @@ class QpControllerNode(Node):
             self.pub_constraints.publish(conv.constraint_states(stamp, result.constraints))
         self.pub_base.publish(conv.estimated_base(stamp, result.state.q, result.state.v))
         total = time.perf_counter() - t_start
+        kin = self.controller.kin  # the cycle's estimated kinematics: nothing recomputed
+        if self.tf.due(self.t_ns):
+            self.tf.publish(stamp, self.tf.links.from_data(kin.data))
+        if self.markers.due(self.t_ns):
+            self.markers.publish(stamp, kin, result.constraints)
         if total > self.dt:
             self.missed_deadlines += 1
         if result.guard:

@@ -51,7 +51,11 @@ RECORDED_TOPICS = {
     "/controller/status": "constraint_msgs/msg/ControllerStatus",
     "/controller/estimated_base": "nav_msgs/msg/Odometry",
     "/controller/bounds": "constraint_msgs/msg/BoundCommand",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/controller/markers": "visualization_msgs/msg/MarkerArray",
 }
+# /robot_description (latched) is recorded by discovery: its late subscription is
+# transient-local like the publisher's offer, so the one message is kept.
 
 
 def recorded_topics(scenario: Scenario) -> dict[str, str]:
