@@ -105,5 +105,9 @@ sim_bridge:
     executor: "events"
     # publish ground truth every N control periods; range [1, 1000]
     ground_truth.decimation: 1
+    # publication rate of /tf (world -> every link, from the ground truth; for viewers) in sim time [Hz]; 0: none; range [0.0, 1000.0]
+    tf.rate: 50.0
+    # prefix of the link frames on /tf (e.g. 'sim/'); a str
+    tf.frame_prefix: ""
     # period of the /diagnostics status (counters) [s]; 0: none; range [0.0, 60.0]
     diagnostics.period: 1.0
