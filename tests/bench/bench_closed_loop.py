@@ -8,6 +8,7 @@ bytes). Targets (issue 10): real-time factor >= 5 (2 processes), >= 3 with the r
 latency p99 <= 1 ms.
 
     python tests/bench/bench_closed_loop.py [--seconds 10] [--runs 3] [--recorder]
+        [--no-viewer-topics]   # /tf and /controller/markers off, to see what they cost
 """
 
 import argparse
@@ -65,11 +66,12 @@ def bag_latency(bag: str) -> np.ndarray:
     return np.array([1e-9 * (cmd[k] - t) for k, t in state.items() if k in cmd])
 
 
-def run_once(seconds: float, folder: str, recorder: bool = False) -> dict:
+def run_once(seconds: float, folder: str, recorder: bool = False, viewer: bool = True) -> dict:
     params = os.path.join(folder, "sim.yaml")
     with open(params, "w") as f:
         yaml.safe_dump({"sim_bridge": {"ros__parameters": {"mode": "lockstep"}}}, f)
     bag = os.path.join(folder, f"bag_{time.monotonic_ns()}")
+    off = [] if viewer else ["-p", "tf.rate:=0.0", "-p", "markers.rate:=0.0"]
     procs = []
     if recorder:
         rec = os.path.join(folder, "rec.yaml")
@@ -81,9 +83,9 @@ def run_once(seconds: float, folder: str, recorder: bool = False) -> dict:
             [shutil.which("mcap_recorder"), "--ros-args", "--params-file", rec],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
     procs += [
-        subprocess.Popen([shutil.which("sim_bridge"), "--ros-args", "--params-file", params],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
-        subprocess.Popen([shutil.which("qp_controller")],
+        subprocess.Popen([shutil.which("sim_bridge"), "--ros-args", "--params-file", params,
+                          *off[:2]], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
+        subprocess.Popen([shutil.which("qp_controller"), "--ros-args", *off],
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
     ]
     node = Observer(latency=not recorder)
@@ -120,12 +122,14 @@ def main():
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--recorder", action="store_true",
                         help="also run mcap_recorder; latency from the bag's publish times")
+    parser.add_argument("--no-viewer-topics", action="store_true",
+                        help="tf.rate and markers.rate 0 (no /tf, no /controller/markers)")
     args = parser.parse_args()
     rclpy.init()
     rtfs, lats = [], []
     with tempfile.TemporaryDirectory() as folder:
         for i in range(args.runs):
-            r = run_once(args.seconds, folder, args.recorder)
+            r = run_once(args.seconds, folder, args.recorder, not args.no_viewer_topics)
             rtfs.append(r["rtf"])
             lats.append(r["latency"])
             print(f"run {i}: real-time factor {r['rtf']:.2f}x, latency median "

@@ -45,7 +45,11 @@ from controller_pkg.ros import conversions as conv
 from controller_pkg.ros.command_output import INTERFACES, make_output
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
-from controller_pkg.ros.visualization_publisher import LinkTfPublisher, MarkerPublisher
+from controller_pkg.ros.visualization_publisher import (
+    ESTIMATED_PREFIX,
+    LinkTfPublisher,
+    MarkerPublisher,
+)
 from controller_pkg.safety.fault_log import FaultLog
 from controller_pkg.safety.stamp_monitor import StampMonitor, StampVerdict
 from controller_pkg.schedule import EventSchedule
@@ -192,7 +196,7 @@ class QpControllerNode(Node):
             "minimum time between two identical warnings [s]", 0.0, 60.0, read_only=False))
         self.declare_parameter("tf.rate", 50.0, desc(
             "rate of /tf of the estimated links (stamps' time) [Hz]; 0: none", 0.0, 1000.0))
-        self.declare_parameter("tf.frame_prefix", "estimated/", desc(
+        self.declare_parameter("tf.frame_prefix", ESTIMATED_PREFIX, desc(
             "prefix of the estimated link frames on /tf (apart from the simulator's)"))
         self.declare_parameter("markers.rate", 10.0, desc(
             "rate of /controller/markers (stamps' time) [Hz]; 0: none", 0.0, 1000.0))

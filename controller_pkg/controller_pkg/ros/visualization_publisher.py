@@ -17,6 +17,9 @@ from tf2_msgs.msg import TFMessage
 
 #: Frame of every pose and marker.
 WORLD = "world"
+#: Default prefix of the controller's estimated links (the simulator's true links have none),
+#: so that a viewer overlays the two robots (docs/foxglove_layout.json).
+ESTIMATED_PREFIX = "estimated/"
 #: /robot_description is latched: a viewer or recorder that joins later still gets it.
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
