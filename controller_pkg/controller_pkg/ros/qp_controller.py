@@ -485,11 +485,7 @@ class QpControllerNode(Node):
             self.pub_constraints.publish(conv.constraint_states(stamp, result.constraints))
         self.pub_base.publish(conv.estimated_base(stamp, result.state.q, result.state.v))
         total = time.perf_counter() - t_start
-        kin = self.controller.kin  # the cycle's estimated kinematics: nothing recomputed
-        if self.tf.due(self.t_ns):
-            self.tf.publish(stamp, self.tf.links.from_data(kin.data))
-        if self.markers.due(self.t_ns):
-            self.markers.publish(stamp, kin, result.constraints)
+        self._publish_visualization(stamp, result)
         if total > self.dt:
             self.missed_deadlines += 1
         if result.guard:
@@ -512,6 +508,18 @@ class QpControllerNode(Node):
                        "joints", "fault")
         self._publish_status(stamp, conv.status_code(result.qp_status), result.qp_status,
                              result.qp_iterations, result.times, total, mode, result)
+
+    def _publish_visualization(self, stamp, result):
+        """/tf and /controller/markers when due, from the cycle's state (nothing recomputed)."""
+        kin = self.controller.kin
+        try:
+            if self.tf.due(self.t_ns):
+                self.tf.publish(stamp, self.tf.links.from_data(kin.data))
+            if self.markers.due(self.t_ns):
+                self.markers.publish(stamp, kin, result.constraints)
+        except Exception as exc:  # noqa: BLE001 - a viewer topic never stops the control loop
+            self._warn(f"visualization skipped at t = {self.t:.3f} s: {type(exc).__name__}: "
+                       f"{exc}", "visualization")
 
     def _answer(self, msg: bytes):
         if self.refused:
