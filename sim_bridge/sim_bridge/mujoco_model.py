@@ -105,6 +105,8 @@ class MujocoRobot:
         imu_sensor_adr: sensordata addresses of (framequat, gyro, accelerometer).
         sole_geoms: geom ids of the sole boxes.
         flex_dof_adr: qvel addresses of the passive ankle-compliance hinges (may be empty).
+        joint_bodies: MuJoCo body id of each Pinocchio joint (0, the world, for the universe),
+            shape (njoints,): body j's pose is the placement ``oMi[j]`` of Pinocchio's joint j.
     """
 
     model: mujoco.MjModel
@@ -120,6 +122,7 @@ class MujocoRobot:
     imu_sensor_adr: tuple[int, int, int]
     sole_geoms: tuple[int, ...]
     flex_dof_adr: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    joint_bodies: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
 
 def _quat_wxyz(rotation: np.ndarray) -> np.ndarray:
@@ -371,6 +374,8 @@ def build_mujoco_model(robot, options: ModelOptions) -> MujocoRobot:
         imu_sensor_adr=sensor_adr,
         sole_geoms=tuple(mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_GEOM, s) for s in sole_names),
         flex_dof_adr=np.array([mj.jnt_dofadr[j] for j in flex], dtype=int),
+        joint_bodies=np.array([mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, bodies[j].name)
+                               for j in range(model.njoints)], dtype=int),
     )
 
 

@@ -155,7 +155,6 @@ class SimBridgeNode(Node):
         self.create_service(SetBool, "sim/pause", self._on_pause)
         self._build_messages(robot)
         self._tf = LinkTfPublisher(self, robot, p["tf.rate"], p["tf.frame_prefix"])
-        self._q_true = robot.q_reference.copy()
         self._pub_description = publish_robot_description(self, robot)
 
         pacing = ""
@@ -275,10 +274,7 @@ class SimBridgeNode(Node):
             stamp.sec, stamp.nanosec, gt.position, gt.velocity, gt.effort))
 
     def _publish_tf(self, stamp: Time) -> None:
-        gt = self.sim.ground_truth()
-        q = self._q_true
-        q[0:3], q[3:7], q[7:] = gt.base_position, gt.base_orientation_xyzw, gt.position
-        self._tf.publish(stamp, self._tf.links.at(q))
+        self._tf.publish(stamp, self._tf.links.compose(*self.sim.joint_frame_poses()))
 
     def _republish_state(self) -> None:
         self._pub_js.publish(self._last_js)

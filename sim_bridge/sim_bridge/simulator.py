@@ -445,6 +445,20 @@ class Simulator:
             effort=d.actuator_force[self._act],
         )
 
+    def joint_frame_poses(self) -> tuple[np.ndarray, np.ndarray]:
+        """True world poses of the model's joint frames (ground truth, for viewers).
+
+        MuJoCo's kinematics is recomputed from the current qpos first (after a step its body
+        poses are those of the step's start); nothing the next step uses is changed.
+
+        Returns:
+            (quaternions xyzw, shape (njoints, 4); positions in [m], shape (njoints, 3)), in
+            Pinocchio's joint order (``MujocoRobot.joint_bodies``).
+        """
+        mujoco.mj_kinematics(self.model, self.data)
+        bodies = self.mj.joint_bodies
+        return self.data.xquat[bodies][:, [1, 2, 3, 0]], self.data.xpos[bodies].copy()
+
     def center_of_mass(self) -> np.ndarray:
         """Whole-body CoM in the world in [m], shape (3,) (ground truth)."""
         return self.data.subtree_com[self.model.body_rootid[self._root_body_id()]].copy()

@@ -4,10 +4,11 @@ Runs the kinematic closed loop of ``bench_controller_step`` (JVRC-1, its constra
 distance pairs, CoM polygon, every joint's limits, relative velocity) and times, per call, what
 the nodes add after each cycle's command is out: the controller's /tf of the estimated links
 (link poses from the cycle's Pinocchio data + CDR patch), its /controller/markers (markers from
-the cycle's constraint states + rclpy messages + serialization) and the simulator's /tf from a
-ground-truth configuration (forward kinematics + CDR patch). Prints medians and p99, the cost
+the cycle's constraint states + rclpy messages + serialization) and the simulator's /tf from its
+true state (MuJoCo kinematics + link poses + CDR patch + publish). Prints medians and p99, the cost
 per 200 Hz control cycle at the default rates (/tf 50 Hz, markers 10 Hz) and its ratio to the
-controller step's median.
+controller step's median, and the same for the simulator against its control period
+(``Simulator.advance``: 5 physics steps).
 """
 
 import argparse
@@ -45,7 +46,7 @@ def main() -> None:
     foot = ctl.builder.contacts[0]
     q[2] = -(data.oMi[foot.joint_id] * foot.joint_to_sole).translation[2]
     v = np.zeros(robot.nv)
-    t = {k: [] for k in ("step", "tf", "sim_tf", "markers_build", "markers_msg")}
+    t = {k: [] for k in ("step", "tf", "markers_build", "markers_msg")}
     n_markers = 0
     for k in range(args.steps):
         res = ctl.step(k * ctl.dt, q[7:], (q[3:7], v[3:6]))
@@ -59,13 +60,9 @@ def main() -> None:
         t2 = time.perf_counter()
         serialize_message(marker_array(_stamp(), built))
         t3 = time.perf_counter()
-        truth = links.at(q)
-        tf_bytes.serialize(1, 2, truth.positions, truth.orientations)
-        t4 = time.perf_counter()
         t["tf"].append(t1 - t0)
         t["markers_build"].append(t2 - t1)
         t["markers_msg"].append(t3 - t2)
-        t["sim_tf"].append(t4 - t3)
         n_markers = len(built)
         q = pin.integrate(robot.model, q, v * ctl.dt + 0.5 * res.vdot * ctl.dt**2)
         v = v + res.vdot * ctl.dt
@@ -73,8 +70,7 @@ def main() -> None:
     print(f"{'part':<34}{'median us':>10}{'p99 us':>10}")
     rows = {"controller step (for scale)": t["step"], "controller /tf (poses + CDR)": t["tf"],
             "markers: build (library)": t["markers_build"],
-            "markers: MarkerArray + serialize": t["markers_msg"],
-            "sim /tf (FK of ground truth + CDR)": t["sim_tf"]}
+            "markers: MarkerArray + serialize": t["markers_msg"]}
     med = {}
     for name, samples in rows.items():
         med[name], p99 = _stats(samples)
@@ -83,8 +79,38 @@ def main() -> None:
         med["markers: build (library)"] + med["markers: MarkerArray + serialize"]) / 20
     print(f"controller, per 200 Hz cycle at /tf 50 Hz + markers 10 Hz: {per_cycle:.1f} us "
           f"({100 * per_cycle / med['controller step (for scale)']:.1f} % of the step's median)")
-    print(f"simulator, per 200 Hz state at /tf 50 Hz: "
-          f"{med['sim /tf (FK of ground truth + CDR)'] / 4:.1f} us")
+    sim_period, sim_tf = _simulator(robot, links, tf_bytes, args.steps)
+    print(f"{'sim advance (for scale)':<34}{sim_period[0]:>10.1f}{sim_period[1]:>10.1f}")
+    print(f"{'sim /tf (poses + CDR + publish)':<34}{sim_tf[0]:>10.1f}{sim_tf[1]:>10.1f}")
+    print(f"simulator, per 200 Hz state at /tf 50 Hz: {sim_tf[0] / 4:.1f} us "
+          f"({100 * sim_tf[0] / 4 / sim_period[0]:.1f} % of Simulator.advance's median)")
+
+
+def _simulator(robot, links, tf_bytes, steps: int) -> tuple:
+    """(median, p99) [us] of Simulator.advance and of one /tf publication of the true state."""
+    import rclpy
+
+    from sim_bridge.parameters import simulator_config, validate
+    from sim_bridge.simulator import Simulator
+    from tf2_msgs.msg import TFMessage
+
+    sim = Simulator(robot, simulator_config(validate({}), robot.joint_names))
+    rclpy.init()
+    node = rclpy.create_node("bench_visualization")
+    pub = node.create_publisher(TFMessage, "/bench_tf", 10)
+    advance, publish = [], []
+    for _ in range(steps):
+        t0 = time.perf_counter()
+        sim.advance()
+        t1 = time.perf_counter()
+        poses = links.compose(*sim.joint_frame_poses())
+        pub.publish(tf_bytes.serialize(1, 2, poses.positions, poses.orientations))
+        t2 = time.perf_counter()
+        advance.append(t1 - t0)
+        publish.append(t2 - t1)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return _stats(advance), _stats(publish)
 
 
 def _stamp():

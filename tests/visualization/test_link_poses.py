@@ -63,3 +63,24 @@ def test_rate_decimator_publishes_on_the_stamp_grid():
     assert all(t % 20_000_000 == 0 for t in due)
     assert dec.due(1_000_000_000)  # time went back (a reset): publishes again at once
     assert not RateDecimator(0.0).due(0)
+
+
+def test_simulator_link_poses_are_the_current_true_state(robot):
+    """The simulator's /tf poses (MuJoCo bodies) equal Pinocchio's at its true configuration."""
+    from sim_bridge.parameters import simulator_config, validate
+    from sim_bridge.simulator import Simulator
+
+    sim = Simulator(robot, simulator_config(validate({}), robot.joint_names))
+    q_cmd = robot.q_reference[7:].copy()
+    q_cmd[robot.joint_index("R_SHOULDER_P")] -= 0.5  # the arm moves: stale poses would show
+    links = LinkPoses(robot)
+    for _ in range(10):
+        sim.set_command(q_cmd)
+        sim.advance()
+    poses = links.compose(*sim.joint_frame_poses())
+    gt = sim.ground_truth()
+    q = np.concatenate([gt.base_position, gt.base_orientation_xyzw, gt.position])
+    expected = links.at(q)
+    np.testing.assert_allclose(poses.positions, expected.positions, atol=1e-9)
+    np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", poses.orientations,
+                                                expected.orientations)), 1.0, atol=1e-9)
