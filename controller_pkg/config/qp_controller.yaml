@@ -8,7 +8,6 @@ qp_controller:
     targets.max_distance: 1.5       # [m] from the estimated base; farther targets are rejected
     publish_constraints: true
     dt: 0.005                       # control period [s] (the simulator's control rate: 200 Hz)
-    integration: reference          # q* integrated from the previous command (mc_rtc); or measured
     tasks:
       posture: {type: posture, kp: 10.0}
       com: {type: com, kp: 10.0, weight: 100.0}

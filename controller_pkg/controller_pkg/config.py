@@ -3,7 +3,6 @@
 Schema (every key optional unless marked; ranges are checked, errors name the parameter)::
 
     dt: 0.005                       # control period [s], (0, 1]
-    integration: reference          # reference | measured (how q* is integrated)
     estimator:
       yaw: kinematics               # kinematics | imu
       base_velocity: gyro           # gyro | contact_jacobian | finite_difference; gyro keeps
@@ -63,7 +62,7 @@ from controller_pkg.contacts.foot_contact import (
     JVRC1_SOLE_HALF_SIZE,
     FootContact,
 )
-from controller_pkg.controller import INTEGRATION_MODES, Controller
+from controller_pkg.controller import Controller
 from controller_pkg.errors import ConfigurationError, ControllerError
 from controller_pkg.estimator.kinematic_inertial_estimator import (
     BASE_VELOCITY_SOURCES,
@@ -72,6 +71,7 @@ from controller_pkg.estimator.kinematic_inertial_estimator import (
     KinematicInertialEstimator,
 )
 from controller_pkg.formulations import FORMULATIONS
+from controller_pkg.params_file import unknown_key_message
 from controller_pkg.qp.constraint_pair import ConstraintPair
 from controller_pkg.qp.proxqp_solver import ProxQpSolver
 from controller_pkg.qp.qp_builder import QpBuilder
@@ -88,7 +88,7 @@ JVRC1_CONTACTS = {
 }
 
 #: The top-level keys of a controller configuration.
-CONFIG_KEYS = ("dt", "integration", "estimator", "qp", "contacts", "tasks", "constraints",
+CONFIG_KEYS = ("dt", "estimator", "qp", "contacts", "tasks", "constraints",
                "balance", "safety")
 
 
@@ -102,10 +102,8 @@ def _section(cfg: Mapping, key: str, where: str, allowed) -> Mapping:
     if allowed is not None:
         unknown = sorted(set(value) - set(allowed))
         if unknown:
-            raise ConfigurationError(
-                f"{name}.{unknown[0]}" if name else unknown[0],
-                f"unknown parameter; allowed: {', '.join(allowed)}",
-            )
+            raise ConfigurationError(f"{name}.{unknown[0]}" if name else unknown[0],
+                                     unknown_key_message(unknown[0], allowed))
     return value
 
 
@@ -251,7 +249,6 @@ def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controlle
     cfg = _section(cfg, "", "", CONFIG_KEYS)
     robot = robot or RobotModel.jvrc1()
     dt = _number(cfg, "dt", "", 0.005, low=0.0, high=1.0, low_open=True)
-    integration = _choice(cfg, "integration", "", INTEGRATION_MODES, "reference")
     try:
         tasks = build_tasks(robot, cfg)
         contacts = build_contacts(robot, cfg)
@@ -288,8 +285,7 @@ def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controlle
                         regularization=reg)
     solver = build_solver(qcfg, dt)
     guard, gate = build_safety(robot, cfg, dt)
-    return Controller(robot, estimator, builder, solver, integration=integration, guard=guard,
-                      gate=gate)
+    return Controller(robot, estimator, builder, solver, guard=guard, gate=gate)
 
 
 def build_solver(qcfg: Mapping, dt: float) -> RelaxingSolver:

@@ -6,7 +6,7 @@ from functools import cached_property, partial
 
 import numpy as np
 
-from controller_pkg.errors import ConfigurationError, ControllerError
+from controller_pkg.errors import ControllerError
 from controller_pkg.estimator.estimator import EstimatedState, ImuReading, StateEstimator
 from controller_pkg.kinematics import KinematicsState, update_kinematics
 from controller_pkg.qp.qp_builder import QpBuilder
@@ -14,10 +14,6 @@ from controller_pkg.qp.qp_solver import QpSolver
 from controller_pkg.qp.relaxing_solver import RELAXED_ROW, RelaxingSolver
 from controller_pkg.robot_model import RobotModel
 from controller_pkg.safety import CommandGuard, JointMeasurementGate
-
-#: How q* is integrated: from the previous command (mc_rtc's way, the default) or from the
-#: estimated state every cycle (kept to show the difference, see DESIGN.md).
-INTEGRATION_MODES = ("reference", "measured")
 
 
 @dataclass(frozen=True)
@@ -179,14 +175,16 @@ class Controller:
 
     Each :meth:`step`: estimate (q, v) from encoders and IMU, update the kinematics and the
     dynamics once, build the QP from that state, solve it, and integrate :math:`\dot v^*` into
-    the command. With ``integration="reference"`` the command is integrated from the previous
-    command (q*, qd* carried), as mc_rtc does,
+    the command, integrated from the previous command (q*, qd* carried), as mc_rtc does,
 
     .. math:: q^*_{k+1} = q^*_k + \dot q^*_k\,dt + \tfrac12 \ddot q^*\,dt^2, \quad
         \dot q^*_{k+1} = \dot q^*_k + \ddot q^*\,dt
 
     and re-synchronised to the estimated state at start and after :meth:`hold` (or a failed
-    step); with ``"measured"`` it starts from the estimated state every cycle.
+    step). Integrating from the estimated state every cycle instead (q* = q + qd dt + ...)
+    is not offered: behind a stiff position servo it cancels the servo's damping (qd* = qd)
+    and feeds kp dt qd back, so the joints diverge from encoder noise (JVRC-1 fell 0.27 s
+    after start; tests/controller/test_closed_loop_1d.py shows it on one joint).
 
     Around each cycle (see :mod:`controller_pkg.safety`): the encoder sample passes a
     measurement gate first (outliers replaced by a prediction; a run of them on a joint is a
@@ -200,25 +198,19 @@ class Controller:
         estimator: the state estimator.
         builder: the QP builder (tasks, contacts, constraints, dt).
         solver: the QP solver; default ProxQP with the relaxation fallback and no time budget.
-        integration: "reference" or "measured".
         guard: the command guard; default the model's limits, a 0.2 rad leash.
         gate: the encoder gate; default the model's velocity limits.
     """
 
     def __init__(self, robot: RobotModel, estimator: StateEstimator, builder: QpBuilder,
-                 solver: QpSolver | None = None, integration: str = "reference",
-                 guard: CommandGuard | None = None, gate: JointMeasurementGate | None = None):
-        if integration not in INTEGRATION_MODES:
-            raise ConfigurationError(
-                "integration", f"one of {INTEGRATION_MODES}, got {integration!r}"
-            )
+                 solver: QpSolver | None = None, guard: CommandGuard | None = None,
+                 gate: JointMeasurementGate | None = None):
         self.robot, self.estimator, self.builder = robot, estimator, builder
         self.solver = solver or RelaxingSolver()
         # the constraints' rows are the last blocks of C, in the builder's order
         n_blocks = len(builder.layout.in_blocks)
         blocks = builder.layout.in_blocks[n_blocks - len(builder.constraints):]
         self._constraint_slices = tuple(slice(start, stop) for _, start, stop in blocks)
-        self.integration = integration
         self.dt = builder.dt
         self.kin = KinematicsState(robot.q_reference.copy(), np.zeros(robot.nv),
                                    robot.model.createData())
@@ -292,8 +284,8 @@ class Controller:
         t1 = time.perf_counter()
         kin = update_kinematics(self.robot, self.kin, state.q, state.v, dynamics=True)
         t2 = time.perf_counter()
-        resync = self._resync or self.integration == "measured"
-        if self._resync or not self._started:
+        resync = self._resync
+        if resync or not self._started:
             self.builder.reset(kin)
         problem = self.builder.build(kin, t)
         t3 = time.perf_counter()

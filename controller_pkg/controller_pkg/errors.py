@@ -79,3 +79,16 @@ class InfeasibleQp(ControllerError):
         self.problem = problem
         self.status = status
         super().__init__(f"QP not solved: {status}")
+
+
+class ParamsFileError(ControllerError):
+    """A params file a node was given is unreadable, malformed or not meant for the node.
+
+    Attributes:
+        path: the file.
+        line: 1-based line of the problem, or None.
+    """
+
+    def __init__(self, path: str, message: str, line: int | None = None):
+        self.path, self.line = path, line
+        super().__init__(f"{path}{f':{line}' if line else ''}: {message}")

@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from controller_pkg.params_file import unknown_key_message, unknown_keys
 from sim_bridge.errors import SimulatorConfigurationError
 from sim_bridge.mujoco_model import AnkleCompliance, joint_gains
 from sim_bridge.simulator import SensorNoise, SimulatorConfig
@@ -208,9 +209,10 @@ def validate(values: Mapping[str, Any]) -> dict[str, Any]:
     Raises:
         SimulatorConfigurationError: an unknown name or a bad value, naming the parameter.
     """
-    for name in values:
-        if name not in PARAMETER_TABLE:
-            raise SimulatorConfigurationError(name, "unknown sim_bridge parameter")
+    unknown = unknown_keys(values, PARAMETER_TABLE)
+    if unknown:
+        raise SimulatorConfigurationError(unknown[0], unknown_key_message(
+            unknown[0], PARAMETER_TABLE, "sim_bridge parameter"))
     out = {}
     for param in PARAMETERS:
         value = _coerce(param, values.get(param.name, param.default))

@@ -33,13 +33,22 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
+from controller_pkg.params_file import unknown_key_message, unknown_keys
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.joint_state_serializer import JointStateSerializer
+from controller_pkg.ros.startup import EXIT_CONFIGURATION, init_node_process
 from sim_bridge.diagnostics import DiagnosticWindow, Throttle
 from sim_bridge.driver import TimedCommand
 from sim_bridge.errors import SimulatorConfigurationError, SimulatorError
 from sim_bridge.lockstep_driver import LockstepDriver
-from sim_bridge.parameters import PARAMETERS, load_robot, names, simulator_config, validate
+from sim_bridge.parameters import (
+    PARAMETER_TABLE,
+    PARAMETERS,
+    load_robot,
+    names,
+    simulator_config,
+    validate,
+)
 from sim_bridge.realtime_driver import RealtimeDriver
 from sim_bridge.ros2_control_layout import Ros2ControlLayout
 from sim_bridge.simulator import Simulator
@@ -106,6 +115,10 @@ class SimBridgeNode(Node):
 
     # ------------------------------------------------------------------ set-up
     def _declare_parameters(self) -> dict:
+        unknown = unknown_keys(self._parameter_overrides, PARAMETER_TABLE)
+        if unknown:
+            raise SimulatorConfigurationError(unknown[0], unknown_key_message(
+                unknown[0], PARAMETER_TABLE, "sim_bridge parameter"))
         values = {}
         for param in PARAMETERS:
             try:
@@ -343,13 +356,18 @@ def main(args=None) -> int:
     """Console script ``sim_bridge``: ``sim_bridge --ros-args --params-file FILE.yaml``."""
     from controller_pkg.errors import ControllerError
 
-    rclpy.init(args=args)
+    code = init_node_process("sim_bridge", args)
+    if code:
+        return code
     node = None
     try:
         node = SimBridgeNode()
         executor = make_executor(node.params["executor"], node.context)
         executor.add_node(node)
         spin_until_shutdown(executor, node.context)
+    except SimulatorConfigurationError as exc:
+        print(f"sim_bridge: {exc}", file=sys.stderr)
+        return EXIT_CONFIGURATION
     except (SimulatorError, ControllerError) as exc:
         print(f"sim_bridge: {exc}", file=sys.stderr)
         return 1

@@ -24,8 +24,12 @@ RES, NOISE = 1e-4, 5e-5
 VEL_FLOOR = 0.02  # [rad/s]: about the finite-difference velocity noise (RES / DT)
 
 
-def simulate(form, seed=0, *, duration=3.0, kp_s=1e4, kd_s=200.0, P=25.0, D=10.0):
-    """Closed loop; returns per-1 ms arrays (q, qd, qdd, active) of the true joint."""
+def simulate(form, seed=0, *, duration=3.0, kp_s=1e4, kd_s=200.0, P=25.0, D=10.0,
+             target=TARGET, from_measured=False):
+    """Closed loop; returns per-1 ms arrays (q, qd, qdd, active) of the true joint.
+
+    ``from_measured``: integrate q*, qd* from the measured state instead of the reference.
+    """
     rng = np.random.default_rng(seed)
     q = qd = 0.0
     q_ref = qd_ref = 0.0
@@ -37,18 +41,23 @@ def simulate(form, seed=0, *, duration=3.0, kp_s=1e4, kd_s=200.0, P=25.0, D=10.0
         q_meas = np.round((q + NOISE * rng.standard_normal()) / RES) * RES
         qd_meas = 0.0 if q_prev is None else (q_meas - q_prev) / DT
         q_prev = q_meas
-        u = -P * (q_meas - TARGET) - D * qd_meas
+        u = -P * (q_meas - target) - D * qd_meas
         c = ConstraintRows(ConstraintKind.POSITION, np.array([Q_MAX - q_meas]),
                            np.array([-qd_meas]), J, drift, np.array([q_meas]),
                            np.array([Q_MAX]), zero, ("q:upper",))
         rows = form.rows(c, DT)
         qdd = min(u, -rows.lower[0])  # J qdd >= lower with J = -1 (lower = -inf: no clip)
-        q_ref += qd_ref * DT + 0.5 * qdd * DT**2  # from the previous reference, not measured
-        qd_ref += qdd * DT
+        if from_measured:
+            q_ref, qd_ref = q_meas + qd_meas * DT + 0.5 * qdd * DT**2, qd_meas + qdd * DT
+        else:  # from the previous reference, not measured
+            q_ref += qd_ref * DT + 0.5 * qdd * DT**2
+            qd_ref += qdd * DT
         for _ in range(N_SUB):
             acc = kp_s * (q_ref - q) + kd_s * (qd_ref - qd)
             qd += acc * DT_SIM
             q += qd * DT_SIM
+            if not abs(q) < 1e3:
+                return out[:i]  # diverged
             out[i] = q, qd, acc, rows.active[0]
             i += 1
     return out
@@ -85,3 +94,21 @@ def test_adaptive_gains_hold_the_bound_without_chattering(seed):
     # sign changes: adaptive 0/s, damper about 2/s, viability about 21/s
     assert results["viability"][2] > 5.0 and results["damper"][2] > 0.5
     assert flips_a <= 0.2 * min(results["damper"][2], results["viability"][2])
+
+
+@pytest.mark.parametrize("kp_s", [1e4, 2e4])
+def test_integrating_from_the_measured_state_diverges_behind_a_stiff_servo(kp_s):
+    """Why the controller has no ``integration: measured`` (JVRC-1 fell 0.27 s after start).
+
+    Holding the joint still (target 0, the bound far): with q* = q + qd dt + qdd dt^2/2 and
+    qd* = qd the servo's damping kd (qd* - qd) vanishes and its stiffness pushes along the
+    measured velocity (kp dt qd), so encoder noise grows. Measured: peak |q| 54 rad (kp 1e4)
+    and a divergence within 1.4 s (kp 2e4), against 3e-5 rad from the reference.
+    """
+    damper = VelocityDamper(H_D)
+    runs = [simulate(damper, duration=2.0, kp_s=kp_s, kd_s=kp_s / 50, target=0.0,
+                     from_measured=m) for m in (False, True)]
+    reference, measured = (float(np.abs(r[:, 0]).max()) for r in runs)
+    print(f"kp {kp_s:g}: peak |q| reference {reference:.2e} rad, measured {measured:.3g} rad")
+    assert reference < 1e-3
+    assert measured > 1.0

@@ -14,7 +14,7 @@ def robot():
 
 def test_full_config_builds(robot):
     ctl = build_controller({
-        "dt": 0.005, "integration": "reference",
+        "dt": 0.005,
         "estimator": {"yaw": "imu", "velocity_cutoff_hz": 50.0},
         "qp": {"eliminate_torque": False, "regularization": {"tau": 1e-5}, "eps_abs": 1e-7},
         "contacts": {"lf": {"frame": "L_ANKLE_P_S", "mu": 0.5}, "rf": {"frame": "R_ANKLE_P_S"}},
@@ -36,7 +36,7 @@ def test_full_config_builds(robot):
 @pytest.mark.parametrize(("cfg", "parameter"), [
     ({"dt": 0.0}, "dt"),
     ({"dt": "fast"}, "dt"),
-    ({"integration": "euler"}, "integration"),
+    ({"integration": "measured"}, "integration"),  # removed: see Controller
     ({"bogus": 1}, "bogus"),
     ({"qp": {"eps_abs": -1.0}}, "qp.eps_abs"),
     ({"qp": {"regularization": {"vdot": -1.0}}}, "qp.regularization.vdot"),

@@ -70,16 +70,6 @@ def test_reference_is_carried_and_resynchronised_after_hold(robot):
     np.testing.assert_allclose(r2.command.q, q[7:] + 0.5 * DT**2 * r2.vdot[6:], atol=1e-12)
 
 
-def test_measured_integration_option(robot):
-    ctl = build_controller(config(integration="measured"), robot)
-    q = standing_q(robot)
-    v = np.zeros(robot.nv)
-    ctl.step(0.0, q[7:], imu(q, v))
-    r = ctl.step(DT, q[7:], imu(q, v))
-    assert r.resynchronised
-    np.testing.assert_allclose(r.command.q, q[7:] + 0.5 * DT**2 * r.vdot[6:], atol=1e-12)
-
-
 def test_failed_step_raises_keeps_last_command_and_resyncs(robot):
     ctl = build_controller(config(), robot)
     q = standing_q(robot)

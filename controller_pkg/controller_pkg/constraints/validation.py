@@ -5,6 +5,7 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 
 from controller_pkg.errors import ConstraintDefinitionError, JointNotFound
+from controller_pkg.params_file import unknown_key_message
 
 #: Keys a combined constraint config may carry that the class itself does not read.
 PASS_THROUGH_KEYS = frozenset({"type", "formulation"})
@@ -21,9 +22,8 @@ def check_keys(cfg, allowed: Iterable[str], where: str) -> Mapping:
     allowed = set(allowed)
     unknown = sorted(set(cfg) - allowed - PASS_THROUGH_KEYS)
     if unknown:
-        raise ConstraintDefinitionError(
-            f"{where}.{unknown[0]}", f"unknown field; allowed fields: {', '.join(sorted(allowed))}"
-        )
+        raise ConstraintDefinitionError(f"{where}.{unknown[0]}",
+                                        unknown_key_message(unknown[0], allowed, "field"))
     return cfg
 
 

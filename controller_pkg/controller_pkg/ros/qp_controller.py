@@ -38,11 +38,13 @@ from sensor_msgs.msg import Imu, JointState
 from constraint_msgs.msg import BoundCommand, ConstraintStateArray, ControllerStatus
 from controller_pkg.config import build_controller
 from controller_pkg.errors import ConfigurationError, ControllerError
+from controller_pkg.params_file import unknown_key_message, unknown_keys
 from controller_pkg.robot_model import JVRC1_FINGER_JOINTS, RobotModel
 from controller_pkg.ros import conversions as conv
 from controller_pkg.ros.command_output import INTERFACES, make_output
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
+from controller_pkg.ros.startup import EXIT_CONFIGURATION, init_node_process
 from controller_pkg.safety.fault_log import FaultLog
 from controller_pkg.safety.stamp_monitor import StampMonitor, StampVerdict
 from controller_pkg.schedule import EventSchedule
@@ -198,14 +200,10 @@ class QpControllerNode(Node):
             ConfigurationError: a parameter that is neither a node option nor under a
                 configuration key (a misspelled key, e.g. ``taskz``), named.
         """
-        unknown = sorted(
-            name for name in self._parameter_overrides
-            if name.split(".")[0] not in CONFIG_PREFIXES and not self.has_parameter(name)
-            and name != "use_sim_time")
+        unknown = unknown_keys(self._parameter_overrides, NODE_PARAMETERS, CONFIG_PREFIXES)
         if unknown:
-            raise ConfigurationError(unknown[0], "unknown parameter; the node takes "
-                                     f"{', '.join(NODE_PARAMETERS)} and the configuration "
-                                     f"keys {', '.join(CONFIG_PREFIXES)}")
+            raise ConfigurationError(unknown[0], unknown_key_message(
+                unknown[0], (*NODE_PARAMETERS, *CONFIG_PREFIXES)))
         overrides = {
             name: p.value for name, p in self._parameter_overrides.items()
             if name.split(".")[0] in CONFIG_PREFIXES
@@ -597,13 +595,15 @@ def _key(msg) -> tuple[int, int]:
 
 def main(args=None):
     """Console script entry point: a bad params file fails here with the parameter named."""
-    rclpy.init(args=args)
+    code = init_node_process("qp_controller", args)
+    if code:
+        return code
     try:
         node = QpControllerNode()
     except (ControllerError, ValueError, ParameterException) as exc:
         print(f"qp_controller: invalid configuration: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
-        return 2
+        return EXIT_CONFIGURATION
     executor = make_executor("events", node.context)
     executor.add_node(node)
     try:
