@@ -16,7 +16,7 @@ SCENARIO=scenarios/iva_collision.yaml
 echo "[demo] $SCENARIO with adaptive_gains, velocity_damper, viability (ROS_DOMAIN_ID=$ROS_DOMAIN_ID, loopback DDS)"
 runs=()
 for formulation in adaptive_gains velocity_damper viability; do
-  run_scenario "$SCENARIO" --formulation "$formulation" --out "$OUT/iva_collision_$formulation" --no-analysis
+  run_scenario "$SCENARIO" --formulation "$formulation" --out "$OUT/iva_collision_$formulation" --force --no-analysis
   runs+=("$OUT/iva_collision_$formulation")
 done
 analyze "${runs[@]}" --out "$OUT"

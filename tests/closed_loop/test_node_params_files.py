@@ -12,7 +12,7 @@ NODES = {"qp_controller": "controller_pkg.ros.qp_controller",
 
 def run_node(node, path):
     return subprocess.run([sys.executable, "-m", NODES[node], "--ros-args", "--params-file",
-                           str(path)], capture_output=True, text=True, timeout=60)
+                           str(path)], check=False, capture_output=True, text=True, timeout=60)
 
 
 @pytest.mark.parametrize(("node", "text", "expected"), [

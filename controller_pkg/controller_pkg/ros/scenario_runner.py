@@ -6,10 +6,14 @@ Starts sim_bridge, qp_controller and mcap_recorder as processes (``--in-process`
 executor in this process, as the tests do), plays the timeline against the simulator's
 /clock, shows progress, then stops the recorder cleanly and runs the analysis. The output
 folder holds ``scenario.yaml`` (resolved), ``params/`` (the nodes' params files), ``bag/``
-(MCAP, rosbag2 layout), ``logs/``, ``metrics.json`` and the plots.
+(MCAP, rosbag2 layout), ``logs/``, ``timeline.json`` (the events sent and what the controller
+rejected), ``metrics.json`` and the plots. A non-empty output folder is refused unless
+``--force`` (which replaces its contents). Exit codes: 0 done; 1 the run failed; 2 bad
+arguments, scenario or output folder; 3 the controller rejected inputs (a timeline event, ...).
 """
 
 import argparse
+import json
 import os
 import shutil
 import signal
@@ -21,6 +25,7 @@ from pathlib import Path
 import rclpy
 import yaml
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -36,6 +41,12 @@ from controller_pkg.scenario import Scenario, load_scenario, node_parameters
 
 #: Sim time of control state 0: the simulator settles this long first (its settle_time).
 STATE0_TIME = 1.0
+#: Exit codes of run_scenario (see the module docstring).
+EXIT_FAILED, EXIT_USAGE, EXIT_REJECTED = 1, 2, 3
+#: How long the runner waits for the controller's /diagnostics after a run with rejections [s]
+#: (they come at 1 Hz and name every rejection by kind).
+DIAGNOSTICS_WAIT = 2.5
+
 #: Topics the recorder must be subscribed to before control starts (nothing is lost).
 SIM_TOPICS = ("/joint_states", "/imu", "/sim/ground_truth/base", "/sim/ground_truth/joints")
 
@@ -81,8 +92,11 @@ class TimelinePlayer(Node):
         self.t_end = STATE0_TIME + scenario.duration
         self.sim_time = 0.0
         self.status: ControllerStatus | None = None
+        #: the controller's latest /diagnostics values (key -> text) and message
+        self.diagnostics: dict[str, str] = {}
         self.create_subscription(Clock, "/clock", self.on_clock, 100)
         self.create_subscription(ControllerStatus, "/controller/status", self.on_status, 10)
+        self.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 10)
         keep_all = QoSProfile(depth=1, history=HistoryPolicy.KEEP_ALL,
                               reliability=ReliabilityPolicy.RELIABLE)
         self.bounds = self.create_publisher(BoundCommand, "/controller/bounds", keep_all)
@@ -117,6 +131,24 @@ class TimelinePlayer(Node):
     def on_status(self, msg: ControllerStatus):
         """Keep the controller's latest status for the progress line."""
         self.status = msg
+
+    def on_diagnostics(self, msg: DiagnosticArray):
+        """Keep the controller's counters by kind (the simulator's are not about the timeline)."""
+        for st in msg.status:
+            if st.hardware_id == "qp_controller":
+                self.diagnostics = {"message": st.message,
+                                    **{kv.key: kv.value for kv in st.values}}
+
+    def rejections(self) -> int:
+        """Inputs the controller rejected so far (its status counter; 0 before any status)."""
+        return int(self.status.rejected_inputs) if self.status is not None else 0
+
+    def report(self) -> dict:
+        """What was sent and what the controller rejected, for ``timeline.json``."""
+        events = {k: int(v) for k, v in self.diagnostics.items() if k.startswith("events.")}
+        return {"events_sent": len(self.fired), "rejected_inputs": self.rejections(),
+                "controller_events": events,
+                "last_error": self.diagnostics.get("message", "") if self.rejections() else ""}
 
     def on_clock(self, msg: Clock):
         """Track the sim time; log the events whose time has come."""
@@ -192,10 +224,34 @@ def wait_for_matches(executor, player: TimelinePlayer, topics, timeout: float = 
     player.destroy_client(client)
 
 
-def prepare_output(scenario: Scenario, out: Path) -> dict:
-    """Create the output folder; write the resolved scenario and the nodes' params files."""
+def finish_timeline(executor, player: TimelinePlayer, out: Path) -> None:
+    """Write ``timeline.json``; after rejections, first wait for the diagnostics naming them."""
+    if player.rejections():
+        before = dict(player.diagnostics)
+        deadline = time.monotonic() + DIAGNOSTICS_WAIT
+        while player.diagnostics == before and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+    (out / "timeline.json").write_text(json.dumps(player.report(), indent=1) + "\n")
+
+
+def check_output(out: Path, force: bool = False) -> None:
+    """Refuse a non-empty output folder, or (``force``) empty it.
+
+    Raises:
+        FileExistsError: ``out`` holds files and ``force`` is false (nothing is touched).
+    """
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(f"--out {out} is a file")
     if out.exists() and any(out.iterdir()):
+        if not force:
+            raise FileExistsError(f"--out {out} is not empty ({len(list(out.iterdir()))} "
+                                  "entries): choose another folder, or --force to replace it")
         shutil.rmtree(out)
+
+
+def prepare_output(scenario: Scenario, out: Path, force: bool = False) -> dict:
+    """Create the output folder (:func:`check_output`), the resolved scenario, the params."""
+    check_output(out, force)
     (out / "params").mkdir(parents=True, exist_ok=True)
     (out / "logs").mkdir(exist_ok=True)
     (out / "scenario.yaml").write_text(yaml.safe_dump(scenario.to_dict(), sort_keys=False))
@@ -244,14 +300,15 @@ def _wait_for(executor, predicate, timeout: float, what: str, player=None, t0=No
             last = time.monotonic()
 
 
-def run_in_process(scenario: Scenario, out: Path, timeout: float | None = None) -> Path:
+def run_in_process(scenario: Scenario, out: Path, timeout: float | None = None,
+                   force: bool = False) -> Path:
     """Play ``scenario`` with every node in this process (tests); returns the bag folder."""
     from controller_pkg.ros.mcap_recorder import McapRecorder
     from controller_pkg.ros.parameter_tree import flatten
     from controller_pkg.ros.qp_controller import QpControllerNode
     from sim_bridge.sim_bridge_node import SimBridgeNode
 
-    prep = prepare_output(scenario, out)
+    prep = prepare_output(scenario, out, force)
     context = rclpy.context.Context()
     rclpy.init(context=context)
     executor = make_executor("events", context)
@@ -282,6 +339,7 @@ def run_in_process(scenario: Scenario, out: Path, timeout: float | None = None) 
         _wait_for(executor, lambda: player.done, timeout or 60.0 + 20.0 * scenario.duration,
                   "the end of the scenario", player, t0)
         _progress(player, t0, final=True)
+        finish_timeline(executor, player, out)
     finally:
         for n in nodes:
             if hasattr(n, "close"):
@@ -308,9 +366,10 @@ def _stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout: float = 20.0):
             proc.wait()
 
 
-def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -> Path:
+def run_processes(scenario: Scenario, out: Path, timeout: float | None = None,
+                  force: bool = False) -> Path:
     """Play ``scenario`` with sim_bridge, qp_controller and mcap_recorder as processes."""
-    prep = prepare_output(scenario, out)
+    prep = prepare_output(scenario, out, force)
     files, logs = prep["files"], out / "logs"
 
     def cmd(exe, name):
@@ -357,6 +416,7 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -
         _wait_for(executor, running, timeout or 60.0 + 20.0 * scenario.duration,
                   "the end of the scenario", player, t0)
         _progress(player, t0, final=True)
+        finish_timeline(executor, player, out)
     finally:
         # The recorder first, cleanly (it finishes the file on SIGINT), then the others.
         if "mcap_recorder" in procs:
@@ -383,7 +443,10 @@ def main(argv=None) -> int:
     parser.add_argument("scenario", help="scenario file (scenarios/*.yaml)")
     parser.add_argument("--formulation", help="formulation of the constraints marked "
                         "'selected' (adaptive_gains, velocity_damper, viability)")
-    parser.add_argument("--out", help="output folder (default runs/<name>_<formulation>)")
+    parser.add_argument("--out", help="output folder (default runs/<name>_<formulation>); "
+                        "refused if not empty, unless --force")
+    parser.add_argument("--force", action="store_true",
+                        help="replace the contents of a non-empty output folder")
     parser.add_argument("--in-process", action="store_true",
                         help="run every node in this process instead of separate processes")
     parser.add_argument("--realtime", action="store_true",
@@ -394,20 +457,30 @@ def main(argv=None) -> int:
         scenario = load_scenario(args.scenario, args.formulation)
     except ConfigurationError as exc:
         print(f"run_scenario: {args.scenario}: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     if args.realtime:
         scenario = Scenario(**{**scenario.__dict__, "sim": {**scenario.sim, "mode": "realtime"}})
     out = Path(args.out or f"runs/{scenario.name}_{scenario.formulation}")
     run = run_in_process if args.in_process else run_processes
     try:
-        run(scenario, out)
+        run(scenario, out, force=args.force)  # checks the folder before starting anything
+    except FileExistsError as exc:
+        print(f"run_scenario: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except (TimeoutError, RuntimeError, FileNotFoundError, ConfigurationError) as exc:
         print(f"\nrun_scenario: {scenario.name} failed: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_FAILED
     print(f"[run_scenario] recorded {out / 'bag'}")
-    if args.no_analysis:
-        return 0
-    return analyze_run(out)
+    code = 0 if args.no_analysis else analyze_run(out)
+    report = json.loads((out / "timeline.json").read_text())
+    if report["rejected_inputs"]:
+        kinds = ", ".join(f"{k[7:]} {v}" for k, v in report["controller_events"].items())
+        print(f"run_scenario: the controller rejected {report['rejected_inputs']} input(s) "
+              f"of {report['events_sent']} timeline events ({kinds or 'kinds not reported'}); "
+              f"last: {report['last_error']} (see {out / 'timeline.json'}, "
+              f"{out / 'logs'})", file=sys.stderr)
+        return EXIT_REJECTED
+    return code
 
 
 if __name__ == "__main__":
