@@ -305,3 +305,35 @@ def test_hand_target_far_away_keeps_the_robot_up(ros_context, executor):
     assert loop.run_for(3.0)
     wire.check_commands()
     assert_up(loop, "set-points", "hand target 1.2 m away")
+
+
+def controller_diagnostics(loop, executor, wire, after: int = 0):
+    """The controller's next /diagnostics status (key -> value, with level and message)."""
+    def found():
+        return any(s.hardware_id == "qp_controller" for m in wire.diagnostics[after:]
+                   for s in m.status)
+    assert spin_until(executor, found, timeout=10.0)
+    st = next(s for m in reversed(wire.diagnostics) for s in m.status
+              if s.hardware_id == "qp_controller")
+    return {"level": st.level[0] if isinstance(st.level, bytes) else st.level,
+            "message": st.message, **{kv.key: kv.value for kv in st.values}}
+
+
+@pytest.mark.parametrize(("rate", "fault"), [(200.0, False), (100.0, True)])
+def test_dt_different_from_the_simulator_period_is_a_declared_fault(ros_context, executor, rate,
+                                                                     fault):
+    loop, wire = start(ros_context, executor, sim_params={"control_rate": rate})
+    assert loop.run_for(0.5 * 200.0 / rate)  # 100 states: the period is known after 40
+    n = len(wire.diagnostics)
+    diag = controller_diagnostics(loop, executor, wire, n)
+    s = status(loop)
+    assert (s.mode == ControllerStatus.MODE_FAULT) is fault
+    assert diag["joint_states_period_ms"] == f"{1e3 / rate:.3f}"
+    if fault:
+        assert diag["level"] == 2 and "dt 5.00 ms does not match" in diag["message"]
+        assert "10.00 ms" in diag["message"] and diag["events.period_mismatch"] == "1"
+    else:
+        assert "events.period_mismatch" not in diag
+    wire.check_commands()
+    assert_up(loop, "config", f"dt 5 ms, sim at {rate:g} Hz",
+              "declared fault on status and /diagnostics" if fault else "no fault")

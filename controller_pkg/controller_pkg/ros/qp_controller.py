@@ -46,6 +46,7 @@ from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
 from controller_pkg.ros.startup import EXIT_CONFIGURATION, init_node_process
 from controller_pkg.safety.fault_log import FaultLog
+from controller_pkg.safety.period_monitor import PeriodMonitor
 from controller_pkg.safety.stamp_monitor import StampMonitor, StampVerdict
 from controller_pkg.schedule import EventSchedule
 
@@ -107,6 +108,8 @@ class QpControllerNode(Node):
         self.guard_cycles = 0
         self._faults_seen = 0
         self.stamps = StampMonitor()
+        self.period = PeriodMonitor(self.dt)
+        self._mismatches_seen = 0
         self.t = 0.0
         self.t_ns = 0
         self.cycles = 0
@@ -420,6 +423,7 @@ class QpControllerNode(Node):
                    f"the controller on the new state ({len(self.schedule)} scheduled inputs "
                    "dropped)", "reset")
         self.controller.reset()
+        self.period.reset()
         self.schedule.clear()
         self.pending, self.imu, self.imu_stamp = None, None, None
         self.last_stamp, self.last_answer = None, None
@@ -442,6 +446,7 @@ class QpControllerNode(Node):
         self.t = stamp.sec + 1e-9 * stamp.nanosec
         self.last_q_measured = q_meas
         self.cycles += 1
+        self._check_period()
         for t_due, _what, apply in self.schedule.due(self.t_ns):
             apply(t_due)
         if self.imu is None:
@@ -477,6 +482,8 @@ class QpControllerNode(Node):
             mode = ControllerStatus.MODE_RELAXED
             self._warn(f"QP relaxed at t = {self.t:.3f} s: {', '.join(result.relaxed_rows[:5])} "
                        "did not hold (constraints incompatible this cycle)", "relaxed")
+        if self.period.mismatch:
+            mode = ControllerStatus.MODE_FAULT
         if self.controller.gate.fault_count > self._faults_seen:
             self._faults_seen = self.controller.gate.fault_count
             mode = ControllerStatus.MODE_FAULT
@@ -484,6 +491,23 @@ class QpControllerNode(Node):
                        "joints", "fault")
         self._publish_status(stamp, conv.status_code(result.qp_status), result.qp_status,
                              result.qp_iterations, result.times, total, mode, result)
+
+    def _check_period(self):
+        """A gap in the states re-synchronises the reference; a period off dt is a fault."""
+        gap = self.period.observe(self.t_ns)
+        if gap:
+            self.controller.hold()  # the reference no longer describes the robot
+            self._warn(f"no joint state for {gap * 1e3:.0f} ms before t = {self.t:.3f} s (this "
+                       "controller was stopped, or states were lost): re-synchronising the "
+                       "reference on the measured state", "gap")
+        if self.period.mismatches > self._mismatches_seen:
+            self._mismatches_seen = self.period.mismatches
+            self._warn(self._period_fault(), "period_mismatch")
+
+    def _period_fault(self) -> str:
+        return (f"dt {self.dt * 1e3:.2f} ms does not match the period of /joint_states "
+                f"({self.period.period * 1e3:.2f} ms, median of the last stamps): gains, "
+                "integration and deadlines assume dt; set dt or the simulator's control_rate")
 
     def _answer(self, msg: bytes):
         if self.refused:
@@ -519,7 +543,8 @@ class QpControllerNode(Node):
     def publish_diagnostics(self):
         """Counters by kind on /diagnostics (diagnostic_msgs/DiagnosticArray)."""
         level = DiagnosticStatus.OK
-        if self.refused or self.controller.gate.fault_count:
+        mismatch = self._period_fault() if self.period.mismatch else ""
+        if self.refused or self.controller.gate.fault_count or mismatch:
             level = DiagnosticStatus.ERROR
         elif self.faults.counts:
             level = DiagnosticStatus.WARN
@@ -533,11 +558,14 @@ class QpControllerNode(Node):
                   "relaxed_cycles": getattr(ctl.solver, "relaxed_cycles", 0),
                   "hard_qp_failures": getattr(ctl.solver, "hard_failures", 0),
                   "budget_exhausted": getattr(ctl.solver, "budget_exhausted", 0),
+                  "joint_states_period_ms": "unknown" if self.period.period is None
+                  else f"{self.period.period * 1e3:.3f}",
+                  "state_gaps": self.period.gaps,
                   **{f"guard.{k}": v for k, v in ctl.guard.counts.items()},
                   **{f"events.{k}": v for k, v in sorted(self.faults.counts.items())}}
         status = DiagnosticStatus(
             level=level, name=f"{self.get_name()}: controller", hardware_id="qp_controller",
-            message=self.refused or self.last_error[:200] or "running",
+            message=self.refused or mismatch or self.last_error[:200] or "running",
             values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
