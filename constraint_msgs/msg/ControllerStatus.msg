@@ -59,3 +59,7 @@ float64 max_relaxation
 uint64 relaxed_cycles
 uint64 hard_qp_failures
 uint64 budget_exhausted
+
+# Cumulative count of distance queries (collision pairs) answered only by the engine's fallback
+# query with looser tolerances (a coal failure retried; see controller_pkg.collision).
+uint64 distance_fallbacks

@@ -337,3 +337,29 @@ def test_dt_different_from_the_simulator_period_is_a_declared_fault(ros_context,
     wire.check_commands()
     assert_up(loop, "config", f"dt 5 ms, sim at {rate:g} Hz",
               "declared fault on status and /diagnostics" if fault else "no fault")
+
+
+ELBOWS = {"constraints": {"elbows": {
+    "type": "distance", "pairs": ["WAIST_R_S", "R_ELBOW_P_S", "WAIST_R_S", "L_ELBOW_P_S"],
+    "delta_min": [0.06, 0.06], "formulation": {"type": "adaptive_gains", "h_d": 0.04}}}}
+
+
+def test_distance_query_fallbacks_are_counted_on_status_and_diagnostics(ros_context, executor):
+    from controller_pkg.collision.coal_distance import distance_request
+
+    loop, wire = start(ros_context, executor, controller_params=ELBOWS)
+    assert status(loop).distance_fallbacks == 0
+    pairs = loop.controller.constraints["elbows"].geometry.pairs
+    for p in pairs:  # a GJK tolerance of 0 coal cannot reach: each query fails, then retried
+        p.query._request = distance_request(gjk_tolerance=0.0)
+    assert loop.run_for(0.5)
+    s = status(loop)
+    total = sum(p.query.fallbacks for p in pairs)
+    assert s.distance_fallbacks >= 50 and total >= s.distance_fallbacks
+    diag = controller_diagnostics(loop, executor, wire, len(wire.diagnostics))
+    assert int(diag["distance_fallbacks"]) >= s.distance_fallbacks
+    assert int(diag["events.distance_fallback"]) >= 1
+    assert s.qp_status == ControllerStatus.QP_SOLVED  # answered by the fallback query
+    wire.check_commands()
+    assert_up(loop, "collision", "every coal query failing once",
+              f"{s.distance_fallbacks} fallbacks counted")

@@ -25,7 +25,12 @@ from controller_pkg.collision.coal_distance import CoalDistance
 from controller_pkg.collision.collision_bodies import CollisionBodies, collision_bodies
 from controller_pkg.collision.collision_body import CollisionBody
 from controller_pkg.collision.collision_pair import CollisionPair
-from controller_pkg.collision.distance_query import ENGINES, DistanceQuery, preferred_engine
+from controller_pkg.collision.distance_query import (
+    ENGINES,
+    DistanceQuery,
+    fallback_count,
+    preferred_engine,
+)
 from controller_pkg.collision.drift import (
     DELTA_FLOOR,
     DRIFT_MODELS,
@@ -64,6 +69,7 @@ __all__ = [
     "collision_bodies",
     "convex_hull",
     "cross",
+    "fallback_count",
     "fcl_bvh",
     "fcl_convex",
     "numeric_drift",

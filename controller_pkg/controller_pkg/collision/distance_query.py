@@ -38,9 +38,12 @@ class DistanceQuery:
 
     Attributes:
         engine: "coal" or "fcl".
+        fallbacks: queries the engine answered only on a second try, with looser settings
+            (see :mod:`.coal_distance`); 0 for an engine that has none.
     """
 
     engine = ""
+    fallbacks = 0
 
     def set_poses(self, H1: np.ndarray, H2: np.ndarray) -> None:
         """Place both geometries at world poses H1, H2 (4x4)."""
@@ -60,3 +63,8 @@ class DistanceQuery:
         p1 and p2 are new arrays, owned by the caller.
         """
         raise NotImplementedError
+
+
+def fallback_count(pairs) -> int:
+    """Fallbacks of the distinct queries of ``pairs`` (constraints may share a pair)."""
+    return sum({id(p.query): p.query.fallbacks for p in pairs}.values())

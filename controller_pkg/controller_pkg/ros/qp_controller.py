@@ -36,6 +36,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
 
 from constraint_msgs.msg import BoundCommand, ConstraintStateArray, ControllerStatus
+from controller_pkg.collision import CollisionPair, fallback_count
 from controller_pkg.config import build_controller
 from controller_pkg.errors import ConfigurationError, ControllerError
 from controller_pkg.params_file import unknown_key_message, unknown_keys
@@ -109,6 +110,10 @@ class QpControllerNode(Node):
         self._faults_seen = 0
         self.stamps = StampMonitor()
         self.period = PeriodMonitor(self.dt)
+        self.distance_pairs = [p for c in self.constraints.values()
+                               for p in getattr(c.geometry, "pairs", ())
+                               if isinstance(p, CollisionPair)]
+        self.distance_fallbacks = 0
         self._mismatches_seen = 0
         self.t = 0.0
         self.t_ns = 0
@@ -473,6 +478,12 @@ class QpControllerNode(Node):
             self.guard_cycles += 1
             self._warn(f"command guard clamped the command ({', '.join(result.guard)}) at "
                        f"t = {self.t:.3f} s", "guard")
+        fallbacks = fallback_count(self.distance_pairs)
+        if fallbacks > self.distance_fallbacks:
+            self._warn(f"{fallbacks - self.distance_fallbacks} distance queries answered only "
+                       f"by the fallback query (looser tolerances) at t = {self.t:.3f} s",
+                       "distance_fallback")
+            self.distance_fallbacks = fallbacks
         if result.outliers.any():
             bad = [self.robot.joint_names[i] for i in np.flatnonzero(result.outliers)[:5]]
             self._warn(f"encoder outliers replaced by their prediction: {bad}", "outlier")
@@ -561,6 +572,7 @@ class QpControllerNode(Node):
                   "joint_states_period_ms": "unknown" if self.period.period is None
                   else f"{self.period.period * 1e3:.3f}",
                   "state_gaps": self.period.gaps,
+                  "distance_fallbacks": self.distance_fallbacks,
                   **{f"guard.{k}": v for k, v in ctl.guard.counts.items()},
                   **{f"events.{k}": v for k, v in sorted(self.faults.counts.items())}}
         status = DiagnosticStatus(
@@ -600,6 +612,7 @@ class QpControllerNode(Node):
             relaxed_cycles=getattr(solver, "relaxed_cycles", 0),
             hard_qp_failures=getattr(solver, "hard_failures", 0),
             budget_exhausted=getattr(solver, "budget_exhausted", 0),
+            distance_fallbacks=self.distance_fallbacks,
         )
         if result is not None and result.relaxation is not None:
             msg.relaxed_rows = len(result.relaxed_rows)
