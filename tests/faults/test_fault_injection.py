@@ -363,3 +363,47 @@ def test_distance_query_fallbacks_are_counted_on_status_and_diagnostics(ros_cont
     wire.check_commands()
     assert_up(loop, "collision", "every coal query failing once",
               f"{s.distance_fallbacks} fallbacks counted")
+
+
+BAD_COMMANDS = {
+    "NaN position": lambda names, q: JointState(name=names, position=[math.nan] + q[1:]),
+    "qd* 1000 rad/s": lambda names, q: JointState(name=names, position=q,
+                                                  velocity=[1000.0] * len(q)),
+    "q* +1000 rad": lambda names, q: JointState(name=names, position=[v + 1e3 for v in q]),
+    "unknown names": lambda names, q: JointState(name=[n + "_X" for n in names], position=q),
+    "one joint, far": lambda names, q: JointState(name=["R_KNEE"], position=[2.6]),
+}
+
+
+@pytest.mark.parametrize(("case", "repeats"), [
+    ("NaN position", 10), ("unknown names", 10), ("qd* 1000 rad/s", 3), ("q* +1000 rad", 3),
+    ("one joint, far", 3),
+    pytest.param("q* +1000 rad", 10, marks=pytest.mark.xfail(strict=True, reason=(
+        "open: ten such commands in a row (another publisher than the controller, first to "
+        "answer) topple the robot: the simulator clamps each to 0.1 rad from the *measured* "
+        "position (plus kv/kp qd*), a ratchet of about 0.1 rad per period on every joint; "
+        "rclpy's MessageInfo names no publisher, so the simulator cannot lock onto the "
+        "controller's commands (access control is SROS2's business)"))),
+])
+def test_direct_bad_joint_commands_are_refused_or_clamped(ros_context, executor, case, repeats):
+    loop, wire = start(ros_context, executor)
+    assert loop.run_for(1.8)  # past the controller's second-publisher window: it keeps running
+    pub = matched_publisher(loop, executor, JointState, "/joint_commands")
+    sim = loop.sim
+    rejected0, clamped0 = sim.rejected_commands, sum(sim.clamped_commands.values())
+    names = list(sim.joint_names)
+    for _ in range(repeats):  # states in a row answered first (or also) by the bad command
+        step = sim.steps
+        q = [float(v) for v in sim.sim.read_joints(False).position]
+        msg = BAD_COMMANDS[case](names, q)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(sim.sim.time_ns, 1_000_000_000)
+        pub.publish(msg)
+        assert spin_until(executor, lambda s=step: sim.steps > s, timeout=10.0)
+    assert loop.run_for(1.0)
+    rejected = sim.rejected_commands - rejected0
+    clamped = sum(sim.clamped_commands.values()) - clamped0
+    assert rejected + clamped >= 1, sim.last_rejection  # each one refused, or cut to safe
+    assert not loop.controller.refused  # the controller kept commanding
+    assert_up(loop, "direct /joint_commands", f"{case}, {repeats} states",
+              f"{rejected} rejected, {clamped} clamped by the simulator "
+              f"({sim.last_rejection or sim.sim.guard.last_clamp})")
