@@ -57,6 +57,7 @@ import numpy as np
 
 from controller_pkg.constraints import GEOMETRIES
 from controller_pkg.constraints.support_polygon import SupportPolygon
+from controller_pkg.constraints.validation import get_bool, get_choice, get_float
 from controller_pkg.contacts.foot_contact import (
     JVRC1_SOLE_CENTER,
     JVRC1_SOLE_HALF_SIZE,
@@ -107,24 +108,10 @@ def _section(cfg: Mapping, key: str, where: str, allowed) -> Mapping:
     return value
 
 
-def _number(cfg: Mapping, key: str, where: str, default, *, low=-np.inf, high=np.inf,
-            low_open=False) -> float:
-    value = cfg.get(key, default)
-    name = f"{where}.{key}" if where else key
-    rng = f"{'(' if low_open else '['}{low}, {high}]"
-    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
-        raise ConfigurationError(name, f"must be a finite number in {rng}, got {value!r}")
-    if value < low or value > high or (low_open and value == low):
-        raise ConfigurationError(name, f"{value} out of range {rng}")
-    return float(value)
-
-
-def _choice(cfg: Mapping, key: str, where: str, choices, default) -> str:
-    value = cfg.get(key, default)
-    if value not in choices:
-        raise ConfigurationError(f"{where}.{key}" if where else key,
-                                 f"one of {', '.join(choices)}; got {value!r}")
-    return value
+#: The shared field checks, raising ConfigurationError (not a constraint's error).
+_number = partial(get_float, error=ConfigurationError)
+_choice = partial(get_choice, error=ConfigurationError)
+_bool = partial(get_bool, error=ConfigurationError)
 
 
 def _gain(value, where: str):
@@ -143,7 +130,7 @@ def build_tasks(robot: RobotModel, cfg: Mapping):
     for name, tcfg in _section(cfg, "tasks", "", None).items():
         where = f"tasks.{name}"
         tcfg = _section(tcfg, "", where, None)
-        kind = _choice(tcfg, "type", where, tuple(TASK_TYPES), None)
+        kind = _choice(tcfg, "type", where, tuple(TASK_TYPES))
         common = ("type", "kp", "kd", "weight", "target")
         kw = {}
         for key in ("kp", "kd", "weight"):
@@ -198,9 +185,9 @@ def build_constraints(robot: RobotModel, cfg: Mapping):
         where = f"constraints.{name}"
         ccfg = dict(_section(ccfg, "", where, None))
         priority = _priority(ccfg.pop("priority", None), where)
-        kind = _choice(ccfg, "type", where, tuple(GEOMETRIES), None)
+        kind = _choice(ccfg, "type", where, tuple(GEOMETRIES))
         fcfg = _section(ccfg, "formulation", where, None)
-        fkind = _choice(fcfg, "type", f"{where}.formulation", tuple(FORMULATIONS), None)
+        fkind = _choice(fcfg, "type", f"{where}.formulation", tuple(FORMULATIONS))
         geometry = GEOMETRIES[kind].from_config(name, robot, ccfg)
         fargs = {k: v for k, v in fcfg.items() if k != "type"}
         formulation = FORMULATIONS[fkind].from_config(fargs, f"{where}.formulation")
@@ -221,9 +208,7 @@ def _priority(value, where: str) -> int | None:
 def build_balance(robot: RobotModel, cfg: Mapping, contacts) -> list[ConstraintPair]:
     """The default balance constraint (``balance``): CoM in the support polygon of the feet."""
     bcfg = _section(cfg, "balance", "", ("enabled", "margin", "formulation", "priority"))
-    enabled = bcfg.get("enabled", False)
-    if not isinstance(enabled, bool):
-        raise ConfigurationError("balance.enabled", f"must be true or false, got {enabled!r}")
+    enabled = _bool(bcfg, "enabled", "balance", False)
     if not enabled or not contacts:
         return []
     if "balance" in _section(cfg, "constraints", "", None):
@@ -231,7 +216,7 @@ def build_balance(robot: RobotModel, cfg: Mapping, contacts) -> list[ConstraintP
                                  "balance constraint: rename it or set balance.enabled false")
     fcfg = dict(_section(bcfg, "formulation", "balance", None) or
                 {"type": "adaptive_gains", "h_d": 0.03})
-    fkind = _choice(fcfg, "type", "balance.formulation", tuple(FORMULATIONS), None)
+    fkind = _choice(fcfg, "type", "balance.formulation", tuple(FORMULATIONS))
     fargs = {k: v for k, v in fcfg.items() if k != "type"}
     geometry = SupportPolygon("balance", robot, contacts,
                               _number(bcfg, "margin", "balance", 0.02, low=0.0))
@@ -278,9 +263,7 @@ def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controlle
     rcfg = _section(qcfg, "regularization", "qp", ("vdot", "tau", "force"))
     reg = tuple(_number(rcfg, k, "qp.regularization", d, low=0.0)
                 for k, d in (("vdot", 1e-6), ("tau", 0.0), ("force", 1e-6)))
-    elim = qcfg.get("eliminate_torque", True)
-    if not isinstance(elim, bool):
-        raise ConfigurationError("qp.eliminate_torque", f"must be true or false, got {elim!r}")
+    elim = _bool(qcfg, "eliminate_torque", "qp", True)
     builder = QpBuilder(robot, tasks, contacts, constraints, dt, eliminate_torque=elim,
                         regularization=reg)
     solver = build_solver(qcfg, dt)
@@ -293,9 +276,7 @@ def build_solver(qcfg: Mapping, dt: float) -> RelaxingSolver:
     eps_abs = _number(qcfg, "eps_abs", "qp", 1e-6, low=0.0, low_open=True)
     max_iter = int(_number(qcfg, "max_iter", "qp", 20, low=1))
     max_iter_in = int(_number(qcfg, "max_iter_in", "qp", 10, low=1))
-    relax = qcfg.get("relax", True)
-    if not isinstance(relax, bool):
-        raise ConfigurationError("qp.relax", f"must be true or false, got {relax!r}")
+    relax = _bool(qcfg, "relax", "qp", True)
     budget = _number(qcfg, "time_budget", "qp", 0.0, low=0.0, high=1.0)
     return RelaxingSolver(partial(ProxQpSolver, eps_abs, max_iter, max_iter_in), relax=relax,
                           time_budget=budget * dt if budget > 0 else None,

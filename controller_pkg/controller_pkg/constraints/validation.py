@@ -1,4 +1,9 @@
-"""Checks of configuration dicts for geometries and formulations (one error per bad field)."""
+"""Checks of configuration dicts, one error per bad field, naming it.
+
+Used by the controller's configuration (``controller_pkg.config``), its geometries and its
+formulations.
+Errors are ConstraintDefinitionError unless ``error`` names another ConfigurationError class.
+"""
 
 from collections.abc import Iterable, Mapping
 
@@ -11,6 +16,10 @@ from controller_pkg.params_file import unknown_key_message
 PASS_THROUGH_KEYS = frozenset({"type", "formulation"})
 
 _MISSING = object()
+
+
+def _name(where: str, key: str) -> str:
+    return f"{where}.{key}" if where else key
 
 
 def check_keys(cfg, allowed: Iterable[str], where: str) -> Mapping:
@@ -30,46 +39,49 @@ def check_keys(cfg, allowed: Iterable[str], where: str) -> Mapping:
 def get_float(
     cfg: Mapping, key: str, where: str, default=_MISSING, *, low: float = -np.inf,
     high: float = np.inf, low_open: bool = False, high_open: bool = False,
+    error=ConstraintDefinitionError,
 ) -> float:
     """A finite float field within [low, high] (or open ends)."""
     if key not in cfg:
         if default is _MISSING:
-            raise ConstraintDefinitionError(f"{where}.{key}", "required field is missing")
+            raise error(_name(where, key), "required field is missing")
         return default
     value = cfg[key]
     rng = f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
     if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
-        raise ConstraintDefinitionError(
-            f"{where}.{key}", f"must be a finite number in {rng}, got {value!r}"
+        raise error(
+            _name(where, key), f"must be a finite number in {rng}, got {value!r}"
         )
     value = float(value)
     if value < low or value > high or (low_open and value == low) or (
         high_open and value == high
     ):
-        raise ConstraintDefinitionError(f"{where}.{key}", f"{value} out of range {rng}")
+        raise error(_name(where, key), f"{value} out of range {rng}")
     return value
 
 
-def get_bool(cfg: Mapping, key: str, where: str, default: bool) -> bool:
+def get_bool(cfg: Mapping, key: str, where: str, default: bool,
+             error=ConstraintDefinitionError) -> bool:
     """A boolean field."""
     value = cfg.get(key, default)
     if not isinstance(value, bool):
-        raise ConstraintDefinitionError(f"{where}.{key}", f"must be true or false, got {value!r}")
+        raise error(_name(where, key), f"must be true or false, got {value!r}")
     return value
 
 
-def get_choice(cfg: Mapping, key: str, where: str, choices: Iterable[str], default=_MISSING):
+def get_choice(cfg: Mapping, key: str, where: str, choices: Iterable[str], default=_MISSING,
+               error=ConstraintDefinitionError):
     """A string field among ``choices``."""
     choices = list(choices)
     if key not in cfg:
         if default is _MISSING:
-            raise ConstraintDefinitionError(
-                f"{where}.{key}", f"required field is missing; one of {choices}"
+            raise error(
+                _name(where, key), f"required field is missing; one of {choices}"
             )
         return default
     value = cfg[key]
     if value not in choices:
-        raise ConstraintDefinitionError(f"{where}.{key}", f"{value!r} not in {choices}")
+        raise error(_name(where, key), f"{value!r} not in {choices}")
     return value
 
 
