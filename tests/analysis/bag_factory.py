@@ -102,7 +102,8 @@ def messages(ns, sim, robot, result, failures, cycles):
         iterations=0, estimate_time_us=0.0, build_time_us=0.0, solve_time_us=0.0,
         total_time_us=total, qp_failures=failures, missed_deadlines=0, cycle_count=cycles,
         mode=0 if result is not None else 1, rejected_inputs=0, measurement_outliers=0,
-        measurement_faults=0, guard_activations=0, resets=0, imu_stale=0)
+        measurement_faults=0, guard_activations=0, resets=0, imu_stale=0,
+        distance_fallbacks=0)
     if result is not None:
         CS = t["constraint_msgs/msg/ConstraintState"]
         states = []
