@@ -103,7 +103,8 @@ def messages(ns, sim, robot, result, failures, cycles):
         total_time_us=total, qp_failures=failures, missed_deadlines=0, cycle_count=cycles,
         mode=0 if result is not None else 1, rejected_inputs=0, measurement_outliers=0,
         measurement_faults=0, guard_activations=0, resets=0, imu_stale=0,
-        distance_fallbacks=0)
+        relaxed_rows=0, relaxed_row_names=[], max_relaxation=0.0, relaxed_cycles=0,
+        hard_qp_failures=0, budget_exhausted=0, distance_fallbacks=0)
     if result is not None:
         CS = t["constraint_msgs/msg/ConstraintState"]
         states = []
@@ -114,7 +115,7 @@ def messages(ns, sim, robot, result, failures, cycles):
                     geometry=s.geometry, formulation=s.formulation, active=bool(s.active[i]),
                     h=float(s.h[i]), hd=float(s.hd[i]), bound=float(s.bound[i]),
                     bound_rate=float(s.bound_rate[i]), kp=float(s.kp[i]), kv=float(s.kv[i]),
-                    safety_margin=float(s.h_d[i])))
+                    safety_margin=float(s.h_d[i]), relaxation=0.0))
         out["/controller/constraints"] = t["constraint_msgs/msg/ConstraintStateArray"](
             header=_header(t, ns, "world"), states=states)
     return out
