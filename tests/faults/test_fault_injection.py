@@ -305,3 +305,105 @@ def test_hand_target_far_away_keeps_the_robot_up(ros_context, executor):
     assert loop.run_for(3.0)
     wire.check_commands()
     assert_up(loop, "set-points", "hand target 1.2 m away")
+
+
+def controller_diagnostics(loop, executor, wire, after: int = 0):
+    """The controller's next /diagnostics status (key -> value, with level and message)."""
+    def found():
+        return any(s.hardware_id == "qp_controller" for m in wire.diagnostics[after:]
+                   for s in m.status)
+    assert spin_until(executor, found, timeout=10.0)
+    st = next(s for m in reversed(wire.diagnostics) for s in m.status
+              if s.hardware_id == "qp_controller")
+    return {"level": st.level[0] if isinstance(st.level, bytes) else st.level,
+            "message": st.message, **{kv.key: kv.value for kv in st.values}}
+
+
+@pytest.mark.parametrize(("rate", "fault"), [(200.0, False), (100.0, True)])
+def test_dt_different_from_the_simulator_period_is_a_declared_fault(ros_context, executor, rate,
+                                                                     fault):
+    loop, wire = start(ros_context, executor, sim_params={"control_rate": rate})
+    assert loop.run_for(0.5 * 200.0 / rate)  # 100 states: the period is known after 40
+    n = len(wire.diagnostics)
+    diag = controller_diagnostics(loop, executor, wire, n)
+    s = status(loop)
+    assert (s.mode == ControllerStatus.MODE_FAULT) is fault
+    assert diag["joint_states_period_ms"] == f"{1e3 / rate:.3f}"
+    if fault:
+        assert diag["level"] == 2 and "dt 5.00 ms does not match" in diag["message"]
+        assert "10.00 ms" in diag["message"] and diag["events.period_mismatch"] == "1"
+    else:
+        assert "events.period_mismatch" not in diag
+    wire.check_commands()
+    assert_up(loop, "config", f"dt 5 ms, sim at {rate:g} Hz",
+              "declared fault on status and /diagnostics" if fault else "no fault")
+
+
+ELBOWS = {"constraints": {"elbows": {
+    "type": "distance", "pairs": ["WAIST_R_S", "R_ELBOW_P_S", "WAIST_R_S", "L_ELBOW_P_S"],
+    "delta_min": [0.06, 0.06], "formulation": {"type": "adaptive_gains", "h_d": 0.04}}}}
+
+
+def test_distance_query_fallbacks_are_counted_on_status_and_diagnostics(ros_context, executor):
+    from controller_pkg.collision.coal_distance import distance_request
+
+    loop, wire = start(ros_context, executor, controller_params=ELBOWS)
+    assert status(loop).distance_fallbacks == 0
+    pairs = loop.controller.constraints["elbows"].geometry.pairs
+    for p in pairs:  # a GJK tolerance of 0 coal cannot reach: each query fails, then retried
+        p.query._request = distance_request(gjk_tolerance=0.0)
+    assert loop.run_for(0.5)
+    s = status(loop)
+    total = sum(p.query.fallbacks for p in pairs)
+    assert s.distance_fallbacks >= 50 and total >= s.distance_fallbacks
+    diag = controller_diagnostics(loop, executor, wire, len(wire.diagnostics))
+    assert int(diag["distance_fallbacks"]) >= s.distance_fallbacks
+    assert int(diag["events.distance_fallback"]) >= 1
+    assert s.qp_status == ControllerStatus.QP_SOLVED  # answered by the fallback query
+    wire.check_commands()
+    assert_up(loop, "collision", "every coal query failing once",
+              f"{s.distance_fallbacks} fallbacks counted")
+
+
+BAD_COMMANDS = {
+    "NaN position": lambda names, q: JointState(name=names, position=[math.nan] + q[1:]),
+    "qd* 1000 rad/s": lambda names, q: JointState(name=names, position=q,
+                                                  velocity=[1000.0] * len(q)),
+    "q* +1000 rad": lambda names, q: JointState(name=names, position=[v + 1e3 for v in q]),
+    "unknown names": lambda names, q: JointState(name=[n + "_X" for n in names], position=q),
+    "one joint, far": lambda names, q: JointState(name=["R_KNEE"], position=[2.6]),
+}
+
+
+@pytest.mark.parametrize(("case", "repeats"), [
+    ("NaN position", 10), ("unknown names", 10), ("qd* 1000 rad/s", 3), ("q* +1000 rad", 3),
+    ("one joint, far", 3),
+    pytest.param("q* +1000 rad", 10, marks=pytest.mark.xfail(strict=True, reason=(
+        "open: ten such commands in a row (another publisher than the controller, first to "
+        "answer) topple the robot: the simulator clamps each to 0.1 rad from the *measured* "
+        "position (plus kv/kp qd*), a ratchet of about 0.1 rad per period on every joint; "
+        "rclpy's MessageInfo names no publisher, so the simulator cannot lock onto the "
+        "controller's commands (access control is SROS2's business)"))),
+])
+def test_direct_bad_joint_commands_are_refused_or_clamped(ros_context, executor, case, repeats):
+    loop, wire = start(ros_context, executor)
+    assert loop.run_for(1.8)  # past the controller's second-publisher window: it keeps running
+    pub = matched_publisher(loop, executor, JointState, "/joint_commands")
+    sim = loop.sim
+    rejected0, clamped0 = sim.rejected_commands, sum(sim.clamped_commands.values())
+    names = list(sim.joint_names)
+    for _ in range(repeats):  # states in a row answered first (or also) by the bad command
+        step = sim.steps
+        q = [float(v) for v in sim.sim.read_joints(False).position]
+        msg = BAD_COMMANDS[case](names, q)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(sim.sim.time_ns, 1_000_000_000)
+        pub.publish(msg)
+        assert spin_until(executor, lambda s=step: sim.steps > s, timeout=10.0)
+    assert loop.run_for(1.0)
+    rejected = sim.rejected_commands - rejected0
+    clamped = sum(sim.clamped_commands.values()) - clamped0
+    assert rejected + clamped >= 1, sim.last_rejection  # each one refused, or cut to safe
+    assert not loop.controller.refused  # the controller kept commanding
+    assert_up(loop, "direct /joint_commands", f"{case}, {repeats} states",
+              f"{rejected} rejected, {clamped} clamped by the simulator "
+              f"({sim.last_rejection or sim.sim.guard.last_clamp})")

@@ -38,19 +38,23 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
 
 from constraint_msgs.msg import BoundCommand, ConstraintStateArray, ControllerStatus
+from controller_pkg.collision import CollisionPair, fallback_count
 from controller_pkg.config import build_controller
 from controller_pkg.errors import ConfigurationError, ControllerError
+from controller_pkg.params_file import unknown_key_message, unknown_keys
 from controller_pkg.robot_model import JVRC1_FINGER_JOINTS, RobotModel
 from controller_pkg.ros import conversions as conv
 from controller_pkg.ros.command_output import INTERFACES, make_output
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
+from controller_pkg.ros.startup import EXIT_CONFIGURATION, init_node_process
 from controller_pkg.ros.visualization_publisher import (
     ESTIMATED_PREFIX,
     LinkTfPublisher,
     MarkerPublisher,
 )
 from controller_pkg.safety.fault_log import FaultLog
+from controller_pkg.safety.period_monitor import PeriodMonitor
 from controller_pkg.safety.stamp_monitor import StampMonitor, StampVerdict
 from controller_pkg.schedule import EventSchedule
 from controller_pkg.visualization import ConstraintMarkers
@@ -114,6 +118,12 @@ class QpControllerNode(Node):
         self.guard_cycles = 0
         self._faults_seen = 0
         self.stamps = StampMonitor()
+        self.period = PeriodMonitor(self.dt)
+        self.distance_pairs = [p for c in self.constraints.values()
+                               for p in getattr(c.geometry, "pairs", ())
+                               if isinstance(p, CollisionPair)]
+        self.distance_fallbacks = 0
+        self._mismatches_seen = 0
         self.t = 0.0
         self.t_ns = 0
         self.cycles = 0
@@ -219,14 +229,10 @@ class QpControllerNode(Node):
             ConfigurationError: a parameter that is neither a node option nor under a
                 configuration key (a misspelled key, e.g. ``taskz``), named.
         """
-        unknown = sorted(
-            name for name in self._parameter_overrides
-            if name.split(".")[0] not in CONFIG_PREFIXES and not self.has_parameter(name)
-            and name != "use_sim_time")
+        unknown = unknown_keys(self._parameter_overrides, NODE_PARAMETERS, CONFIG_PREFIXES)
         if unknown:
-            raise ConfigurationError(unknown[0], "unknown parameter; the node takes "
-                                     f"{', '.join(NODE_PARAMETERS)} and the configuration "
-                                     f"keys {', '.join(CONFIG_PREFIXES)}")
+            raise ConfigurationError(unknown[0], unknown_key_message(
+                unknown[0], (*NODE_PARAMETERS, *CONFIG_PREFIXES)))
         overrides = {
             name: p.value for name, p in self._parameter_overrides.items()
             if name.split(".")[0] in CONFIG_PREFIXES
@@ -443,6 +449,7 @@ class QpControllerNode(Node):
                    f"the controller on the new state ({len(self.schedule)} scheduled inputs "
                    "dropped)", "reset")
         self.controller.reset()
+        self.period.reset()
         self.schedule.clear()
         self.pending, self.imu, self.imu_stamp = None, None, None
         self.last_stamp, self.last_answer = None, None
@@ -465,6 +472,7 @@ class QpControllerNode(Node):
         self.t = stamp.sec + 1e-9 * stamp.nanosec
         self.last_q_measured = q_meas
         self.cycles += 1
+        self._check_period()
         for t_due, _what, apply in self.schedule.due(self.t_ns):
             apply(t_due)
         if self.imu is None:
@@ -492,6 +500,12 @@ class QpControllerNode(Node):
             self.guard_cycles += 1
             self._warn(f"command guard clamped the command ({', '.join(result.guard)}) at "
                        f"t = {self.t:.3f} s", "guard")
+        fallbacks = fallback_count(self.distance_pairs)
+        if fallbacks > self.distance_fallbacks:
+            self._warn(f"{fallbacks - self.distance_fallbacks} distance queries answered only "
+                       f"by the fallback query (looser tolerances) at t = {self.t:.3f} s",
+                       "distance_fallback")
+            self.distance_fallbacks = fallbacks
         if result.outliers.any():
             bad = [self.robot.joint_names[i] for i in np.flatnonzero(result.outliers)[:5]]
             self._warn(f"encoder outliers replaced by their prediction: {bad}", "outlier")
@@ -501,6 +515,8 @@ class QpControllerNode(Node):
             mode = ControllerStatus.MODE_RELAXED
             self._warn(f"QP relaxed at t = {self.t:.3f} s: {', '.join(result.relaxed_rows[:5])} "
                        "did not hold (constraints incompatible this cycle)", "relaxed")
+        if self.period.mismatch:
+            mode = ControllerStatus.MODE_FAULT
         if self.controller.gate.fault_count > self._faults_seen:
             self._faults_seen = self.controller.gate.fault_count
             mode = ControllerStatus.MODE_FAULT
@@ -520,6 +536,23 @@ class QpControllerNode(Node):
         except Exception as exc:  # noqa: BLE001 - a viewer topic never stops the control loop
             self._warn(f"visualization skipped at t = {self.t:.3f} s: {type(exc).__name__}: "
                        f"{exc}", "visualization")
+
+    def _check_period(self):
+        """A gap in the states re-synchronises the reference; a period off dt is a fault."""
+        gap = self.period.observe(self.t_ns)
+        if gap:
+            self.controller.hold()  # the reference no longer describes the robot
+            self._warn(f"no joint state for {gap * 1e3:.0f} ms before t = {self.t:.3f} s (this "
+                       "controller was stopped, or states were lost): re-synchronising the "
+                       "reference on the measured state", "gap")
+        if self.period.mismatches > self._mismatches_seen:
+            self._mismatches_seen = self.period.mismatches
+            self._warn(self._period_fault(), "period_mismatch")
+
+    def _period_fault(self) -> str:
+        return (f"dt {self.dt * 1e3:.2f} ms does not match the period of /joint_states "
+                f"({self.period.period * 1e3:.2f} ms, median of the last stamps): gains, "
+                "integration and deadlines assume dt; set dt or the simulator's control_rate")
 
     def _answer(self, msg: bytes):
         if self.refused:
@@ -555,7 +588,8 @@ class QpControllerNode(Node):
     def publish_diagnostics(self):
         """Counters by kind on /diagnostics (diagnostic_msgs/DiagnosticArray)."""
         level = DiagnosticStatus.OK
-        if self.refused or self.controller.gate.fault_count:
+        mismatch = self._period_fault() if self.period.mismatch else ""
+        if self.refused or self.controller.gate.fault_count or mismatch:
             level = DiagnosticStatus.ERROR
         elif self.faults.counts:
             level = DiagnosticStatus.WARN
@@ -569,11 +603,15 @@ class QpControllerNode(Node):
                   "relaxed_cycles": getattr(ctl.solver, "relaxed_cycles", 0),
                   "hard_qp_failures": getattr(ctl.solver, "hard_failures", 0),
                   "budget_exhausted": getattr(ctl.solver, "budget_exhausted", 0),
+                  "joint_states_period_ms": "unknown" if self.period.period is None
+                  else f"{self.period.period * 1e3:.3f}",
+                  "state_gaps": self.period.gaps,
+                  "distance_fallbacks": self.distance_fallbacks,
                   **{f"guard.{k}": v for k, v in ctl.guard.counts.items()},
                   **{f"events.{k}": v for k, v in sorted(self.faults.counts.items())}}
         status = DiagnosticStatus(
             level=level, name=f"{self.get_name()}: controller", hardware_id="qp_controller",
-            message=self.refused or self.last_error[:200] or "running",
+            message=self.refused or mismatch or self.last_error[:200] or "running",
             values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
@@ -608,6 +646,7 @@ class QpControllerNode(Node):
             relaxed_cycles=getattr(solver, "relaxed_cycles", 0),
             hard_qp_failures=getattr(solver, "hard_failures", 0),
             budget_exhausted=getattr(solver, "budget_exhausted", 0),
+            distance_fallbacks=self.distance_fallbacks,
         )
         if result is not None and result.relaxation is not None:
             msg.relaxed_rows = len(result.relaxed_rows)
@@ -631,13 +670,15 @@ def _key(msg) -> tuple[int, int]:
 
 def main(args=None):
     """Console script entry point: a bad params file fails here with the parameter named."""
-    rclpy.init(args=args)
+    code = init_node_process("qp_controller", args)
+    if code:
+        return code
     try:
         node = QpControllerNode()
     except (ControllerError, ValueError, ParameterException) as exc:
         print(f"qp_controller: invalid configuration: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
-        return 2
+        return EXIT_CONFIGURATION
     executor = make_executor("events", node.context)
     executor.add_node(node)
     try:
