@@ -16,9 +16,10 @@ import yaml
 
 from controller_pkg.errors import ConfigurationError
 from controller_pkg.formulations import FORMULATIONS
+from controller_pkg.robot_params import find_robot_file, load_robot_params, merged
 
-_KEYS = ("name", "description", "duration", "formulation", "formulations", "sim", "controller",
-         "timeline", "analysis")
+_KEYS = ("name", "description", "duration", "robot", "formulation", "formulations", "sim",
+         "controller", "timeline", "analysis")
 _EVENT_KINDS = ("posture", "target", "bound")
 
 
@@ -192,7 +193,13 @@ def parse_scenario(raw, formulation: str | None = None, source: str = "") -> Sce
     for section in ("sim", "controller", "analysis"):
         if not isinstance(raw.get(section) or {}, Mapping):
             raise ConfigurationError(section, "must be a mapping")
-    controller = _resolve_formulation(raw.get("controller") or {}, formulations, selected)
+    sim, controller = raw.get("sim") or {}, raw.get("controller") or {}
+    if raw.get("robot") is not None:
+        if not isinstance(raw["robot"], str):
+            raise ConfigurationError("robot", f"must be a params file path, got {raw['robot']!r}")
+        robot = load_robot_params(find_robot_file(raw["robot"], Path(source or ".").parent))
+        sim, controller = merged(robot.sim, sim), merged(robot.controller, controller)
+    controller = _resolve_formulation(controller, formulations, selected)
     timeline = raw.get("timeline") or []
     if not isinstance(timeline, list):
         raise ConfigurationError("timeline", "must be a list of events")
@@ -208,7 +215,7 @@ def parse_scenario(raw, formulation: str | None = None, source: str = "") -> Sce
             raise ConfigurationError(f"timeline[{i}].bound", f"unknown constraint "
                                      f"'{e.constraint}'; constraints: {sorted(constraints)}")
     return Scenario(name, str(raw.get("description") or "").strip(), duration, selected,
-                    dict(raw.get("sim") or {}), controller, tuple(events),
+                    dict(sim), controller, tuple(events),
                     dict(raw.get("analysis") or {}), source)
 
 

@@ -120,10 +120,9 @@ def _nested(tree: dict, dotted: str, default=None):
 
 @functools.cache
 def _robot(urdf: str, package_dirs: tuple[str, ...], locked: tuple[str, ...],
-           imu_frame: str) -> RobotModel:
-    if not urdf:
-        return RobotModel.jvrc1(locked)
-    return RobotModel(urdf, package_dirs, locked, imu_frame=imu_frame)
+           reference: tuple[tuple[str, float], ...] | None, imu_frame: str) -> RobotModel:
+    return RobotModel.from_parameters(urdf, package_dirs, locked,
+                                      None if reference is None else dict(reference), imu_frame)
 
 
 def robot_for(scenario: Scenario) -> RobotModel:
@@ -137,8 +136,11 @@ def robot_for(scenario: Scenario) -> RobotModel:
 
     locked = tuple(j for j in param("robot.locked_joints", JVRC1_FINGER_JOINTS) if j)
     dirs = tuple(d for d in param("robot.package_dirs", ()) if d)
+    joints = _nested(scenario.controller, "robot.reference_posture.joints") or []
+    positions = _nested(scenario.controller, "robot.reference_posture.positions") or []
+    reference = tuple((j, float(x)) for j, x in zip(joints, positions, strict=False) if j)
     try:
-        return _robot(param("robot.urdf_path", ""), dirs, locked,
+        return _robot(param("robot.urdf_path", ""), dirs, locked, reference or None,
                       param("robot.imu_frame", "gsensor"))
     except ControllerError as exc:
         raise AnalysisError(scenario.source or "scenario", f"robot model: {exc}") from exc

@@ -57,9 +57,10 @@ DEFAULT_TASKS = {
 
 #: The node's own parameters (the controller configuration is under CONFIG_PREFIXES).
 NODE_PARAMETERS = ("robot.urdf_path", "robot.package_dirs", "robot.locked_joints",
-                   "robot.imu_frame", "targets.max_distance", "publish_constraints", "sync_imu",
-                   "log_throttle", "command_interface", "forward_command.topic",
-                   "forward_command.joints", "imu_topic")
+                   "robot.imu_frame", "robot.reference_posture.joints",
+                   "robot.reference_posture.positions", "targets.max_distance",
+                   "publish_constraints", "sync_imu", "log_throttle", "command_interface",
+                   "forward_command.topic", "forward_command.joints", "imu_topic")
 
 #: Kinds of FaultLog event that are rejected inputs (the others are faults and holds).
 REJECTION_KINDS = ("input", "imu", "target", "bound", "joint_states", "stamp")
@@ -153,12 +154,18 @@ class QpControllerNode(Node):
                 d.floating_point_range = [FloatingPointRange(from_value=low, to_value=high)]
             return d
 
-        self.declare_parameter("robot.urdf_path", "", desc("URDF of the robot; empty: JVRC-1"))
-        self.declare_parameter("robot.package_dirs", [""],
-                               desc("folders resolving package:// mesh paths"))
+        self.declare_parameter("robot.urdf_path", "", desc(
+            "URDF of the robot (a path or package://NAME/...); empty: JVRC-1"))
+        self.declare_parameter("robot.package_dirs", [""], desc(
+            "folders resolving package:// paths (before AMENT_PREFIX_PATH and cmeel wheels)"))
         self.declare_parameter("robot.locked_joints", list(JVRC1_FINGER_JOINTS),
                                desc("joints removed from the model (default: JVRC-1 fingers)"))
         self.declare_parameter("robot.imu_frame", "gsensor", desc("frame of the IMU"))
+        self.declare_parameter("robot.reference_posture.joints", [""], desc(
+            "joints of the reference posture (posture task default, locked joints' positions); "
+            "[''] = the robot's default (JVRC-1: half-sitting; others: zero)"))
+        self.declare_parameter("robot.reference_posture.positions", [0.0], desc(
+            "positions of robot.reference_posture.joints [rad]"))
         self.declare_parameter("targets.max_distance", 1.5, desc(
             "targets farther than this from the estimated base are rejected [m]", 0.05, 10.0,
             read_only=False))
@@ -183,13 +190,18 @@ class QpControllerNode(Node):
         self.options = {n: self.get_parameter(n).value for n in RUNTIME_OPTIONS}
 
     def _load_robot(self) -> RobotModel:
-        urdf = self.get_parameter("robot.urdf_path").value
-        locked = [j for j in self.get_parameter("robot.locked_joints").value if j]
-        if not urdf:
-            return RobotModel.jvrc1(locked_joints=locked)
-        dirs = [d for d in self.get_parameter("robot.package_dirs").value if d]
-        return RobotModel(urdf, dirs, locked,
-                          imu_frame=self.get_parameter("robot.imu_frame").value)
+        def value(name):
+            return [x for x in self.get_parameter(f"robot.{name}").value if x != ""]
+
+        joints, positions = value("reference_posture.joints"), value("reference_posture.positions")
+        if joints and len(joints) != len(positions):
+            raise ConfigurationError("robot.reference_posture.positions", f"has {len(positions)}"
+                                     f" values for the {len(joints)} joints of "
+                                     "robot.reference_posture.joints")
+        return RobotModel.from_parameters(
+            self.get_parameter("robot.urdf_path").value, value("package_dirs"),
+            value("locked_joints"), dict(zip(joints, positions, strict=True)) or None,
+            imu_frame=self.get_parameter("robot.imu_frame").value)
 
     def _controller_config(self) -> dict:
         """The library's config dict from every parameter under a config prefix.
