@@ -43,7 +43,8 @@ the median and 99th percentile of ``total_time_us``; ``sim_duration`` is the spa
 ground-truth stamps [s]; ``real_duration`` the wall-clock span of the status messages [s]: of
 their publish (DDS source) times, else of their log times, whichever is a wall-clock time
 (after 1973; a recorder with ``use_sim_time`` logs sim time), else None;
-``real_time_factor = sim_duration / real_duration``.
+``real_time_factor = sim_duration / real_duration``; ``fall`` is the base's largest drop and
+tilt from its pose at state 0 (:mod:`.fall_check`: a fall beyond 5 cm or 10 degrees).
 """
 
 import dataclasses
@@ -55,6 +56,7 @@ import numpy as np
 
 from controller_pkg.analysis.constraint_replay import ConstraintTrace
 from controller_pkg.analysis.controller_log import ControllerStatusLog
+from controller_pkg.analysis.fall_check import FallCheck
 from controller_pkg.constraints import ConstraintKind
 
 #: Defaults of the scenario's ``analysis`` section.
@@ -120,6 +122,7 @@ class RunMetrics:
         real_duration: in [s], or None.
         real_time_factor: sim / real, or None.
         rows: the constraint rows.
+        fall: base drop and tilt from the start pose (ground truth), or None.
     """
 
     run: str
@@ -134,6 +137,7 @@ class RunMetrics:
     real_duration: float | None
     real_time_factor: float | None
     rows: tuple[RowMetrics, ...]
+    fall: FallCheck | None = None
 
     def to_dict(self) -> dict:
         """A JSON-serialisable dict (NaN and inf become None)."""
@@ -288,6 +292,7 @@ def constraint_metrics(trace: ConstraintTrace, analysis: Mapping) -> list[RowMet
 def run_metrics(
     run: str, scenario: str, formulation: str, status: ControllerStatusLog,
     traces: Sequence[ConstraintTrace], analysis: Mapping, sim_duration: float,
+    fall: FallCheck | None = None,
 ) -> RunMetrics:
     """The figures of a run: counters and step times from the status, rows from the traces."""
     times = status.total_time_us
@@ -306,5 +311,5 @@ def run_metrics(
         step_time_median_us=float(np.median(times)) if has else None,
         step_time_p99_us=float(np.percentile(times, 99)) if has else None,
         sim_duration=float(sim_duration), real_duration=real,
-        real_time_factor=sim_duration / real if real else None, rows=rows,
+        real_time_factor=sim_duration / real if real else None, rows=rows, fall=fall,
     )

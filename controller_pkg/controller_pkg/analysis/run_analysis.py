@@ -5,6 +5,7 @@ from pathlib import Path
 
 from controller_pkg.analysis.constraint_replay import ConstraintTrace, replay_constraints
 from controller_pkg.analysis.errors import AnalysisError
+from controller_pkg.analysis.fall_check import check_fall
 from controller_pkg.analysis.metrics import RunMetrics, run_metrics
 from controller_pkg.analysis.run import Run, load_run
 
@@ -52,5 +53,5 @@ def analyze_run(path, scenario=None, label: str | None = None) -> RunAnalysis:
     t = run.truth.t
     metrics = run_metrics(label or Path(path).resolve().name, run.scenario.name,
                           run.formulation, run.status, traces, run.scenario.analysis,
-                          float(t[-1] - t[0]) if t.size else 0.0)
+                          float(t[-1] - t[0]) if t.size else 0.0, check_fall(run.truth, run.t0))
     return RunAnalysis(run, tuple(traces), metrics)
