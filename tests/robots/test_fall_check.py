@@ -1,5 +1,8 @@
 """The fall check: base drop and tilt from the start pose, thresholds 5 cm and 10 degrees."""
 
+import dataclasses
+import json
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -25,6 +28,7 @@ def test_drop_and_tilt_against_the_thresholds(drop, tilt_deg, fell):
     assert check.max_drop == pytest.approx(drop)
     assert np.rad2deg(check.max_tilt) == pytest.approx(tilt_deg, abs=1e-6)
     assert check.fell == fell
+    assert json.loads(json.dumps(dataclasses.asdict(check)))["fell"] == fell  # metrics.json
 
 
 def test_tilt_is_relative_to_the_start_pose_and_samples_before_start_are_ignored():

@@ -53,4 +53,4 @@ def check_fall(truth: GroundTruth, t_start: float = 0.0, drop_limit: float = MAX
     up = np.array([pin.Quaternion(*x[[6, 3, 4, 5]]).toRotationMatrix()[:, 2] for x in q])
     drop = float(max(q[0, 2] - q[:, 2].min(), 0.0))
     tilt = float(np.arccos(np.clip(up @ up[0], -1.0, 1.0)).max())
-    return FallCheck(drop, tilt, drop > drop_limit or tilt > tilt_limit)
+    return FallCheck(drop, tilt, bool(drop > drop_limit or tilt > tilt_limit))
