@@ -1,6 +1,6 @@
 # The project's commands. Every target runs inside ros_ws/env.sh (venv, colcon install,
 # loopback DDS, a fresh ROS_DOMAIN_ID per run).
-.PHONY: setup test demo lint bench bench-peers faults check-loopback clean
+.PHONY: setup test demo lint bench bench-peers faults robots check-loopback clean
 
 setup:
 	@bash scripts/setup.sh
@@ -27,6 +27,11 @@ bench-peers: setup
 faults: setup
 	@bash -c 'set -o pipefail; unset ROS_DOMAIN_ID; source ros_ws/env.sh && python -m pytest \
 	  tests/faults -q -s -p no:cacheprovider 2>&1 | grep -E "^\||passed|failed|error"'
+
+# The second robot's results table (Unitree G1: every scenarios/g1 file with each formulation,
+# lockstep, in-process); runs under runs/robots/g1/, the table printed and in its results.md.
+robots: setup
+	@bash -c 'source ros_ws/env.sh && python scripts/robot_results.py scenarios/g1 --out runs/robots/g1'
 
 # Developer check (needs tcpdump, not in CI): no packet of a two-process exchange leaves loopback.
 check-loopback: setup

@@ -109,10 +109,10 @@ class RobotModel:
         if not os.path.isfile(urdf_path):
             raise ModelLoadError(f"URDF file not found: {urdf_path}")
         self.urdf_path = urdf_path
-        try:
-            full, collision, _ = pin.buildModelsFromUrdf(
+        try:  # collision geometry only: loading the visual meshes too doubles the load time
+            full, collision = pin.buildModelsFromUrdf(
                 urdf_path, package_search_path(package_dirs), pin.JointModelFreeFlyer(),
-                geometry_types=[pin.GeometryType.COLLISION, pin.GeometryType.VISUAL],
+                geometry_types=[pin.GeometryType.COLLISION],
             )
         except (ValueError, RuntimeError) as exc:
             raise ModelLoadError(f"could not load URDF {urdf_path}: {exc}") from exc
