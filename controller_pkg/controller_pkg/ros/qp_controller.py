@@ -194,13 +194,16 @@ class QpControllerNode(Node):
             return [x for x in self.get_parameter(f"robot.{name}").value if x != ""]
 
         joints, positions = value("reference_posture.joints"), value("reference_posture.positions")
-        if joints and len(joints) != len(positions):
-            raise ConfigurationError("robot.reference_posture.positions", f"has {len(positions)}"
-                                     f" values for the {len(joints)} joints of "
-                                     "robot.reference_posture.joints")
+        reference = None  # no joints given: the robot's default
+        if joints:
+            if len(joints) != len(positions):
+                raise ConfigurationError(
+                    "robot.reference_posture.positions", f"has {len(positions)} values for the "
+                    f"{len(joints)} joints of robot.reference_posture.joints")
+            reference = dict(zip(joints, positions, strict=True))
         return RobotModel.from_parameters(
             self.get_parameter("robot.urdf_path").value, value("package_dirs"),
-            value("locked_joints"), dict(zip(joints, positions, strict=True)) or None,
+            value("locked_joints"), reference,
             imu_frame=self.get_parameter("robot.imu_frame").value)
 
     def _controller_config(self) -> dict:
