@@ -36,6 +36,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.joint_state_serializer import JointStateSerializer
+from controller_pkg.ros.stop_signals import StopSignals
 from controller_pkg.ros.visualization_publisher import LinkTfPublisher, publish_robot_description
 from sim_bridge.diagnostics import DiagnosticWindow, Throttle
 from sim_bridge.driver import TimedCommand
@@ -353,12 +354,13 @@ def main(args=None) -> int:
     from controller_pkg.errors import ControllerError
 
     rclpy.init(args=args)
+    stop = StopSignals()
     node = None
     try:
         node = SimBridgeNode()
         executor = make_executor(node.params["executor"], node.context)
         executor.add_node(node)
-        spin_until_shutdown(executor, node.context)
+        spin_until_shutdown(executor, node.context, stop)
     except (SimulatorError, ControllerError) as exc:
         print(f"sim_bridge: {exc}", file=sys.stderr)
         return 1

@@ -8,7 +8,6 @@ type with a QoS adapted from the recorded offers (rosbag2's rule). With ``publis
 ``/clock`` carries the bag's log times (the bag's own ``/clock`` is then not replayed).
 """
 
-import signal
 import sys
 import time
 
@@ -36,6 +35,7 @@ from controller_pkg.ros.mcap_recorder import (
     qos_from_profile,
     string_array_parameter,
 )
+from controller_pkg.ros.stop_signals import StopSignals
 
 CLOCK_TOPIC = "/clock"
 
@@ -200,9 +200,7 @@ class BagReplay(Node):
 def main(args=None):
     """Console script entry point: replay, exit at the end (unless loop) or on SIGINT/SIGTERM."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = []
-    signal.signal(signal.SIGINT, lambda signum, _frame: stop.append(signum))
-    signal.signal(signal.SIGTERM, lambda signum, _frame: stop.append(signum))
+    stop = StopSignals()
     try:
         node = BagReplay()
     except (ConfigurationError, RecordingError, ParameterException) as exc:

@@ -4,6 +4,8 @@ import gc
 
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
+from controller_pkg.ros.stop_signals import StopSignals
+
 
 def make_executor(kind: str = "events", context=None):
     """The EventsExecutor when rclpy has it (about 10x less overhead per callback).
@@ -37,20 +39,29 @@ def quiet_garbage_collector(threshold: int = 50_000) -> None:
     gc.set_threshold(threshold, 50, 100)
 
 
-def spin_until_shutdown(executor, context) -> None:
-    """Spin until the context shuts down (SIGINT/SIGTERM) or KeyboardInterrupt.
+def spin_until_shutdown(executor, context, stop: StopSignals | None = None) -> None:
+    """Spin until a stop signal (SIGINT/SIGTERM), the context's shutdown or KeyboardInterrupt.
 
-    ``spin_once`` in a loop: EventsExecutor.spin() of rclpy 7.1 stalls after a few events.
-    The garbage collector is quietened first (:func:`quiet_garbage_collector`).
+    ``spin_once`` in a loop: EventsExecutor.spin() of rclpy 7.1 stalls after a few events. A
+    signal only sets ``stop`` (:mod:`controller_pkg.ros.stop_signals`): the loop returns
+    between two callbacks and the caller shuts the context down, so no callback ever runs on a
+    dead context. The garbage collector is quietened first (:func:`quiet_garbage_collector`).
+
+    Args:
+        executor: the executor holding the node.
+        context: its context.
+        stop: the process's stop flag (installed right after ``rclpy.init`` so that a signal
+            during start-up counts too); None: installed here.
     """
+    stop = StopSignals() if stop is None else stop
     quiet_garbage_collector()
     try:
-        while context.ok():
+        while context.ok() and not stop:
             try:
                 executor.spin_once(timeout_sec=0.1)
             except Exception:
                 if context.ok():
                     raise
-                break  # shut down while a callback was publishing
+                break  # the context was shut down by someone else while a callback ran
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -15,7 +15,6 @@ log time = reception time).
 
 import json
 import re
-import signal
 import sys
 import time
 from collections.abc import Iterable, Mapping
@@ -65,6 +64,7 @@ from controller_pkg.recording import (
 )
 from controller_pkg.recording.bag_writer import COMPRESSIONS
 from controller_pkg.ros.executors import make_executor
+from controller_pkg.ros.stop_signals import StopSignals
 
 NODE_NAME = "mcap_recorder"
 EXECUTORS = ("events", "single_threaded")
@@ -588,13 +588,7 @@ def spin_in_batches(executor, until, period: float):
 def main(args=None):
     """Console script entry point: record until SIGINT/SIGTERM (or max_duration)."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = []
-
-    def request_stop(signum, _frame):
-        stop.append(signum)
-
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
+    stop = StopSignals()
     try:
         node = McapRecorder()
     except (ConfigurationError, RecordingError, ParameterException) as exc:
@@ -609,8 +603,6 @@ def main(args=None):
         if rclpy.ok():
             drain(executor, node)
     finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         executor.remove_node(node)
         node.destroy_node()
         executor.shutdown()

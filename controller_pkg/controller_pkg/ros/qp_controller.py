@@ -45,6 +45,7 @@ from controller_pkg.ros import conversions as conv
 from controller_pkg.ros.command_output import INTERFACES, make_output
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
+from controller_pkg.ros.stop_signals import StopSignals
 from controller_pkg.ros.visualization_publisher import (
     ESTIMATED_PREFIX,
     LinkTfPublisher,
@@ -632,6 +633,7 @@ def _key(msg) -> tuple[int, int]:
 def main(args=None):
     """Console script entry point: a bad params file fails here with the parameter named."""
     rclpy.init(args=args)
+    stop = StopSignals()
     try:
         node = QpControllerNode()
     except (ControllerError, ValueError, ParameterException) as exc:
@@ -641,7 +643,7 @@ def main(args=None):
     executor = make_executor("events", node.context)
     executor.add_node(node)
     try:
-        spin_until_shutdown(executor, node.context)
+        spin_until_shutdown(executor, node.context, stop)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -32,6 +32,7 @@ from constraint_msgs.msg import BoundCommand, ControllerStatus
 from controller_pkg.errors import ConfigurationError
 from controller_pkg.ros.executors import make_executor
 from controller_pkg.ros.mcap_recorder import recorder_subscribed
+from controller_pkg.ros.stop_signals import StopSignals
 from controller_pkg.scenario import Scenario, load_scenario, node_parameters
 
 #: Sim time of control state 0: the simulator settles this long first (its settle_time).
@@ -236,10 +237,21 @@ def _progress(player: TimelinePlayer, t_wall0: float, final: bool = False):
           f"{extra}   ", end=end, flush=True)
 
 
-def _wait_for(executor, predicate, timeout: float, what: str, player=None, t0=None):
+class Interrupted(Exception):
+    """A stop signal arrived during the run (its nodes were then stopped cleanly)."""
+
+    def __init__(self, signal_name: str):
+        super().__init__(f"interrupted by {signal_name}")
+        self.exit_code = 128 + signal.Signals[signal_name].value
+
+
+def _wait_for(executor, predicate, timeout: float, what: str, player=None, t0=None,
+              stop=None):
     deadline = time.monotonic() + timeout
     last = 0.0
     while not predicate():
+        if stop:
+            raise Interrupted(stop.name)
         if time.monotonic() > deadline:
             raise TimeoutError(f"timed out after {timeout:.0f} s waiting for {what}")
         executor.spin_once(timeout_sec=0.05)
@@ -325,6 +337,7 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -
 
     procs = {}
     rclpy.init()
+    stop = StopSignals()
     player = TimelinePlayer(scenario)
     executor = make_executor("events", player.context)
     executor.add_node(player)
@@ -341,7 +354,7 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -
         topics = list(recorded_topics(scenario))
         # the recorder first, subscribed to every topic, then the publishers
         _wait_for(executor, lambda: check_alive() or recorder_subscribed(player, topics), 60.0,
-                  "mcap_recorder's subscriptions")
+                  "mcap_recorder's subscriptions", stop=stop)
         procs["sim_bridge"] = _start(cmd("sim_bridge", "sim_bridge"), logs / "sim_bridge.log")
         set_paused(executor, player, True)
         procs["qp_controller"] = _start(cmd("qp_controller", "qp_controller"),
@@ -352,14 +365,15 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None) -
             check_alive()
             return player.done
 
-        _wait_for(executor, lambda: player.ready() or running(), 60.0, "the controller")
+        _wait_for(executor, lambda: player.ready() or running(), 60.0, "the controller",
+                  stop=stop)
         # the recorder's readers must have matched every writer, or the first messages of a
         # late publisher (the controller's) are lost
         wait_for_matches(executor, player, topics)
         player.arm()
         set_paused(executor, player, False)
         _wait_for(executor, running, timeout or 60.0 + 20.0 * scenario.duration,
-                  "the end of the scenario", player, t0)
+                  "the end of the scenario", player, t0, stop)
         _progress(player, t0, final=True)
     finally:
         # The recorder first, cleanly (it finishes the file on SIGINT), then the others.
@@ -405,6 +419,10 @@ def main(argv=None) -> int:
     run = run_in_process if args.in_process else run_processes
     try:
         run(scenario, out)
+    except Interrupted as exc:
+        print(f"\nrun_scenario: {scenario.name} {exc}: the nodes were stopped, {out / 'bag'} "
+              "holds the run up to there", file=sys.stderr)
+        return exc.exit_code
     except (TimeoutError, RuntimeError, FileNotFoundError, ConfigurationError) as exc:
         print(f"\nrun_scenario: {scenario.name} failed: {exc}", file=sys.stderr)
         return 1
