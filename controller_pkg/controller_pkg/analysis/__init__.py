@@ -9,7 +9,8 @@ at every ground-truth sample, with the bound events replayed at their sim times:
 then reduced to figures per row (:mod:`.metrics`: min h, violation, velocity at the bound,
 sign changes of hd per second while active, RMS of hdd while active) and per run (QP
 failures, missed deadlines, step time), a comparison table and paper-style figures.
-``analyze`` (:mod:`.analyze`) is the command.
+``analyze`` (:mod:`.analyze`) is the command; ``analyze --video`` renders the runs from the
+ground truth (:mod:`.run_videos`).
 """
 
 from controller_pkg.analysis.comparison_table import ComparisonTable, comparison_table
@@ -33,6 +34,7 @@ from controller_pkg.analysis.metrics import (
 from controller_pkg.analysis.plots import PlotPanel, constraint_figure, save_figure
 from controller_pkg.analysis.run import Run, load_run
 from controller_pkg.analysis.run_analysis import RunAnalysis, analyze_run
+from controller_pkg.analysis.run_videos import VideoOptions, write_videos
 
 __all__ = [
     "AnalysisError",
@@ -46,6 +48,7 @@ __all__ = [
     "Run",
     "RunAnalysis",
     "RunMetrics",
+    "VideoOptions",
     "analyze_run",
     "build_geometry",
     "comparison_table",
@@ -58,4 +61,5 @@ __all__ = [
     "run_metrics",
     "save_figure",
     "sign_changes",
+    "write_videos",
 ]

@@ -25,7 +25,12 @@ import numpy as np
 
 from controller_pkg.analysis.errors import AnalysisError
 from controller_pkg.analysis.ground_truth import GroundTruth
-from controller_pkg.constraints import GEOMETRIES, ConstraintGeometry, ConstraintKind
+from controller_pkg.constraints import (
+    GEOMETRIES,
+    CollisionDistance,
+    ConstraintGeometry,
+    ConstraintKind,
+)
 from controller_pkg.errors import ControllerError
 from controller_pkg.kinematics import make_kinematics, update_kinematics
 from controller_pkg.robot_model import RobotModel
@@ -61,6 +66,8 @@ class ConstraintTrace:
         bound_rate: its rate.
         sign: s per row, shape (m,): +1 lower bound, -1 upper bound.
         geometry: the rebuilt geometry (for plots: polygon normals, ...).
+        witness: distance rows: the witness points on body 1 and body 2 in the world in [m],
+            shape (N, m, 2, 3) (for the video's segments); None for other geometries.
     """
 
     name: str
@@ -80,6 +87,7 @@ class ConstraintTrace:
     bound_rate: np.ndarray
     sign: np.ndarray
     geometry: ConstraintGeometry
+    witness: np.ndarray | None = None
 
     @property
     def n_rows(self) -> int:
@@ -157,7 +165,7 @@ def replay_constraints(
     events = [bound_events(scenario, n, t0) for n in names]
     nxt = [0] * len(names)
     N = truth.size
-    cols = [dict(h=[], hd=[], value=[], bound=[], bound_rate=[]) for _ in names]
+    cols = [dict(h=[], hd=[], value=[], bound=[], bound_rate=[], witness=[]) for _ in names]
     row_names: list[tuple[str, ...]] = [()] * len(names)
     kin = make_kinematics(robot, truth.q[0], truth.v[0])
     for i in range(N):
@@ -180,6 +188,8 @@ def replay_constraints(
             c["value"].append(rows.value)
             c["bound"].append(rows.bound)
             c["bound_rate"].append(rows.bound_rate)
+            if isinstance(geometry, CollisionDistance):
+                c["witness"].append([(d.p1, d.p2) for d in geometry.last_distances])
     return [_trace(n, configs[n], g, r, truth.t, {key: np.array(v) for key, v in c.items()})
             for n, g, r, c in zip(names, geometries, row_names, cols, strict=True)]
 
@@ -211,4 +221,5 @@ def _trace(name: str, cfg: Mapping, geometry: ConstraintGeometry, row_names: tup
         unit=UNITS.get(str(cfg.get("type")), ""), formulation=str(fcfg.get("type", "")),
         h_d=h_d, t=t, h=a["h"], hd=hd, hdd=hdd, value=a["value"], value_rate=value_rate,
         bound=a["bound"], bound_rate=a["bound_rate"], sign=sign, geometry=geometry,
+        witness=a["witness"] if a["witness"].size else None,
     )
