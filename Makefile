@@ -1,6 +1,6 @@
 # The project's commands. Every target runs inside ros_ws/env.sh (venv, colcon install,
 # loopback DDS, a fresh ROS_DOMAIN_ID per run).
-.PHONY: setup test demo lint bench bench-peers faults check-loopback clean
+.PHONY: setup test demo results lint bench bench-peers faults check-loopback clean
 
 setup:
 	@bash scripts/setup.sh
@@ -8,8 +8,13 @@ setup:
 test: setup
 	@bash scripts/run_tests.sh
 
+# Writes only under runs/ (runs/demo: bags, table, plots, videos).
 demo: setup
 	@bash scripts/demo.sh
+
+# The README's Results section and docs/results/ from the last make demo (tracked files change).
+results: setup
+	@bash -c 'source ros_ws/env.sh && python scripts/publish_results.py $${DEMO_OUT:-runs/demo}'
 
 lint: setup
 	@bash -c 'source ros_ws/env.sh && ruff check .'
