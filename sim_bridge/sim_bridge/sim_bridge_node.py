@@ -34,6 +34,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
+from controller_pkg.ros.command_line import answer_help
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.joint_state_serializer import JointStateSerializer
 from controller_pkg.ros.stop_signals import StopSignals
@@ -353,6 +354,9 @@ def main(args=None) -> int:
     """Console script ``sim_bridge``: ``sim_bridge --ros-args --params-file FILE.yaml``."""
     from controller_pkg.errors import ControllerError
 
+    answer_help("sim_bridge", __doc__,
+                "sim_bridge --ros-args --params-file sim_bridge/config/sim_bridge.yaml "
+                "-p mode:=realtime", args)
     rclpy.init(args=args)
     stop = StopSignals()
     node = None

@@ -189,7 +189,10 @@ def main(argv=None) -> int:
     """Console script ``mcap_recover``."""
     parser = argparse.ArgumentParser(
         prog="mcap_recover",
-        description="Rebuild a readable rosbag2/MCAP bag from a file cut by a crash.")
+        description="Rebuild a readable rosbag2/MCAP bag from a file cut by a crash.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="example:\n  mcap_recover runs/iva_viability/bag   (in place; the cut file is "
+        "kept as <name>.mcap.cut)")
     parser.add_argument("path", help="bag folder or .mcap file")
     parser.add_argument("-o", "--output", default=None,
                         help="recovered .mcap path (default: in place, cut file kept as .cut)")

@@ -30,6 +30,7 @@ from controller_pkg.recording import (
     adapt_offer_to_recorded_offers,
     message_class,
 )
+from controller_pkg.ros.command_line import answer_help
 from controller_pkg.ros.mcap_recorder import (
     compile_regex,
     qos_from_profile,
@@ -199,6 +200,8 @@ class BagReplay(Node):
 
 def main(args=None):
     """Console script entry point: replay, exit at the end (unless loop) or on SIGINT/SIGTERM."""
+    answer_help("bag_replay", __doc__,
+                "bag_replay --ros-args -p bag:=runs/bag1 -p rate:=2.0 -p loop:=true", args)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopSignals()
     try:

@@ -10,6 +10,7 @@ from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 
 from constraint_msgs.msg import BoundCommand, ConstraintStateArray, ControllerStatus
+from controller_pkg.ros.command_line import answer_help
 
 
 class ConstraintListener(Node):
@@ -51,6 +52,8 @@ class ConstraintListener(Node):
 
 def main(args=None):
     """Console script entry point."""
+    answer_help("constraint_listener", __doc__,
+                "constraint_listener --ros-args -p count:=100", args)
     rclpy.init(args=args)
     node = ConstraintListener()
     try:

@@ -16,6 +16,7 @@ from constraint_msgs.msg import (
     ConstraintStateArray,
     ControllerStatus,
 )
+from controller_pkg.ros.command_line import answer_help
 
 
 class ConstraintTalker(Node):
@@ -82,6 +83,8 @@ class ConstraintTalker(Node):
 
 def main(args=None):
     """Console script entry point."""
+    answer_help("constraint_talker", __doc__,
+                "constraint_talker --ros-args -p rate_hz:=50.0 -p count:=100", args)
     rclpy.init(args=args)
     node = ConstraintTalker()
     try:

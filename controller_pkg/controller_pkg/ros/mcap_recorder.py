@@ -63,6 +63,7 @@ from controller_pkg.recording import (
     parse_expected_topics,
 )
 from controller_pkg.recording.bag_writer import COMPRESSIONS
+from controller_pkg.ros.command_line import answer_help
 from controller_pkg.ros.executors import make_executor
 from controller_pkg.ros.stop_signals import StopSignals
 
@@ -587,6 +588,9 @@ def spin_in_batches(executor, until, period: float):
 
 def main(args=None):
     """Console script entry point: record until SIGINT/SIGTERM (or max_duration)."""
+    answer_help("mcap_recorder", __doc__,
+                "mcap_recorder --ros-args -p output:=runs/bag1 "
+                "-p topics:=\"['/imu', '/clock']\"", args)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopSignals()
     try:

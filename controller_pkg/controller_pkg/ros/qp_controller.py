@@ -42,6 +42,7 @@ from controller_pkg.config import build_controller
 from controller_pkg.errors import ConfigurationError, ControllerError
 from controller_pkg.robot_model import JVRC1_FINGER_JOINTS, RobotModel
 from controller_pkg.ros import conversions as conv
+from controller_pkg.ros.command_line import answer_help
 from controller_pkg.ros.command_output import INTERFACES, make_output
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
@@ -632,6 +633,9 @@ def _key(msg) -> tuple[int, int]:
 
 def main(args=None):
     """Console script entry point: a bad params file fails here with the parameter named."""
+    answer_help("qp_controller", __doc__,
+                "qp_controller --ros-args --params-file "
+                "controller_pkg/config/qp_controller.yaml", args)
     rclpy.init(args=args)
     stop = StopSignals()
     try:

@@ -397,7 +397,12 @@ def analyze_run(out: Path) -> int:
 
 def main(argv=None) -> int:
     """Console script entry point."""
-    parser = argparse.ArgumentParser(prog="run_scenario", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="run_scenario", description=__doc__.split("\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="example:\n  run_scenario scenarios/iva_collision.yaml --formulation viability "
+        "--out runs/iva_viability\n  (writes the bag, params, logs, metrics.json and plots "
+        "into runs/iva_viability)")
     parser.add_argument("scenario", help="scenario file (scenarios/*.yaml)")
     parser.add_argument("--formulation", help="formulation of the constraints marked "
                         "'selected' (adaptive_gains, velocity_damper, viability)")
