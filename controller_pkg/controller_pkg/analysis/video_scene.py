@@ -67,6 +67,7 @@ def render_model(robot):
     model = spec.compile()
     model.vis.headlight.ambient = [0.35] * 3
     model.vis.headlight.diffuse = [0.5] * 3
+    model.vis.quality.offsamples = 2  # 4 (MuJoCo's default) costs 1.5x the frame in software
     return bare, model
 
 
