@@ -35,9 +35,11 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from controller_pkg.params_file import unknown_key_message, unknown_keys
+from controller_pkg.ros.command_line import answer_help
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.joint_state_serializer import JointStateSerializer
 from controller_pkg.ros.startup import EXIT_CONFIGURATION, init_node_process
+from controller_pkg.ros.stop_signals import StopSignals
 from controller_pkg.ros.visualization_publisher import LinkTfPublisher, publish_robot_description
 from sim_bridge.diagnostics import DiagnosticWindow, Throttle
 from sim_bridge.driver import TimedCommand
@@ -365,15 +367,19 @@ def main(args=None) -> int:
     """Console script ``sim_bridge``: ``sim_bridge --ros-args --params-file FILE.yaml``."""
     from controller_pkg.errors import ControllerError
 
+    answer_help("sim_bridge", __doc__,
+                "sim_bridge --ros-args --params-file sim_bridge/config/sim_bridge.yaml "
+                "-p mode:=realtime", args)
     code = init_node_process("sim_bridge", args)
     if code:
         return code
+    stop = StopSignals()
     node = None
     try:
         node = SimBridgeNode()
         executor = make_executor(node.params["executor"], node.context)
         executor.add_node(node)
-        spin_until_shutdown(executor, node.context)
+        spin_until_shutdown(executor, node.context, stop)
     except SimulatorConfigurationError as exc:
         print(f"sim_bridge: {exc}", file=sys.stderr)
         return EXIT_CONFIGURATION

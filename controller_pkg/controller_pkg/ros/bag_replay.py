@@ -8,7 +8,6 @@ type with a QoS adapted from the recorded offers (rosbag2's rule). With ``publis
 ``/clock`` carries the bag's log times (the bag's own ``/clock`` is then not replayed).
 """
 
-import signal
 import sys
 import time
 
@@ -31,11 +30,13 @@ from controller_pkg.recording import (
     adapt_offer_to_recorded_offers,
     message_class,
 )
+from controller_pkg.ros.command_line import answer_help
 from controller_pkg.ros.mcap_recorder import (
     compile_regex,
     qos_from_profile,
     string_array_parameter,
 )
+from controller_pkg.ros.stop_signals import StopSignals
 
 CLOCK_TOPIC = "/clock"
 
@@ -199,10 +200,10 @@ class BagReplay(Node):
 
 def main(args=None):
     """Console script entry point: replay, exit at the end (unless loop) or on SIGINT/SIGTERM."""
+    answer_help("bag_replay", __doc__,
+                "bag_replay --ros-args -p bag:=runs/bag1 -p rate:=2.0 -p loop:=true", args)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = []
-    signal.signal(signal.SIGINT, lambda signum, _frame: stop.append(signum))
-    signal.signal(signal.SIGTERM, lambda signum, _frame: stop.append(signum))
+    stop = StopSignals()
     try:
         node = BagReplay()
     except (ConfigurationError, RecordingError, ParameterException) as exc:

@@ -15,7 +15,6 @@ log time = reception time).
 
 import json
 import re
-import signal
 import sys
 import time
 from collections.abc import Iterable, Mapping
@@ -64,7 +63,9 @@ from controller_pkg.recording import (
     parse_expected_topics,
 )
 from controller_pkg.recording.bag_writer import COMPRESSIONS
+from controller_pkg.ros.command_line import answer_help
 from controller_pkg.ros.executors import make_executor
+from controller_pkg.ros.stop_signals import StopSignals
 
 NODE_NAME = "mcap_recorder"
 EXECUTORS = ("events", "single_threaded")
@@ -587,14 +588,11 @@ def spin_in_batches(executor, until, period: float):
 
 def main(args=None):
     """Console script entry point: record until SIGINT/SIGTERM (or max_duration)."""
+    answer_help("mcap_recorder", __doc__,
+                "mcap_recorder --ros-args -p output:=runs/bag1 "
+                "-p topics:=\"['/imu', '/clock']\"", args)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = []
-
-    def request_stop(signum, _frame):
-        stop.append(signum)
-
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
+    stop = StopSignals()
     try:
         node = McapRecorder()
     except (ConfigurationError, RecordingError, ParameterException) as exc:
@@ -609,8 +607,6 @@ def main(args=None):
         if rclpy.ok():
             drain(executor, node)
     finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         executor.remove_node(node)
         node.destroy_node()
         executor.shutdown()

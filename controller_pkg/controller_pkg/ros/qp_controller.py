@@ -44,10 +44,12 @@ from controller_pkg.errors import ConfigurationError, ControllerError
 from controller_pkg.params_file import unknown_key_message, unknown_keys
 from controller_pkg.robot_model import JVRC1_FINGER_JOINTS, RobotModel
 from controller_pkg.ros import conversions as conv
+from controller_pkg.ros.command_line import answer_help
 from controller_pkg.ros.command_output import INTERFACES, make_output
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
 from controller_pkg.ros.startup import EXIT_CONFIGURATION, init_node_process
+from controller_pkg.ros.stop_signals import StopSignals
 from controller_pkg.ros.visualization_publisher import (
     ESTIMATED_PREFIX,
     LinkTfPublisher,
@@ -685,9 +687,13 @@ def _key(msg) -> tuple[int, int]:
 
 def main(args=None):
     """Console script entry point: a bad params file fails here with the parameter named."""
+    answer_help("qp_controller", __doc__,
+                "qp_controller --ros-args --params-file "
+                "controller_pkg/config/qp_controller.yaml", args)
     code = init_node_process("qp_controller", args)
     if code:
         return code
+    stop = StopSignals()
     try:
         node = QpControllerNode()
     except (ControllerError, ValueError, ParameterException) as exc:
@@ -697,7 +703,7 @@ def main(args=None):
     executor = make_executor("events", node.context)
     executor.add_node(node)
     try:
-        spin_until_shutdown(executor, node.context)
+        spin_until_shutdown(executor, node.context, stop)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
