@@ -11,6 +11,7 @@ formulations:
   adaptive_gains: {type: adaptive_gains, h_d: 0.04, xi: 1.2, phi_p: 12.5, phi_v: 12.5}
   velocity_damper: {type: velocity_damper, h_d: 0.04, alpha: 5.0}
   viability: {type: viability, h_d: 0.04}
+  viability_delprete: {type: viability_delprete, max_deceleration: 2.0, h_d: 0.04}
 sim:
   initial_posture:
     joints: [L_HIP_P, L_KNEE, L_ANKLE_P, R_HIP_P, R_KNEE, R_ANKLE_P,

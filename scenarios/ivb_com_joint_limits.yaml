@@ -16,6 +16,7 @@ formulations:
   adaptive_gains: {type: adaptive_gains, h_d: 0.05, xi: 1.2, phi_p: 10.0, phi_v: 10.0, rate_min: 2.0}
   velocity_damper: {type: velocity_damper, h_d: 0.05, alpha: 5.0}
   viability: {type: viability, h_d: 0.05}
+  viability_delprete: {type: viability_delprete, max_deceleration: 0.5, h_d: 0.05}
 sim:
   ankle_compliance: {enabled: true}
 controller:

@@ -157,7 +157,8 @@ def test_velocity_kind_uses_eq23(form, gamma):
 
 
 def test_registry_and_config():
-    assert set(FORMULATIONS) == {"adaptive_gains", "velocity_damper", "viability"}
+    assert set(FORMULATIONS) == {"adaptive_gains", "velocity_damper", "viability",
+                                 "viability_delprete"}
     a = FORMULATIONS["adaptive_gains"].from_config({"type": "adaptive_gains", "h_d": 0.04})
     assert a.phi_p == pytest.approx(0.5 / 0.04) and a.xi == 1.2 and a.gamma == 10.0
     d = FORMULATIONS["velocity_damper"].from_config({"always_active": True, "alpha": 2})

@@ -386,7 +386,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="run_scenario", description=__doc__.split("\n")[0])
     parser.add_argument("scenario", help="scenario file (scenarios/*.yaml)")
     parser.add_argument("--formulation", help="formulation of the constraints marked "
-                        "'selected' (adaptive_gains, velocity_damper, viability)")
+                        "'selected' (adaptive_gains, velocity_damper, viability, "
+                        "viability_delprete)")
     parser.add_argument("--out", help="output folder (default runs/<name>_<formulation>)")
     parser.add_argument("--in-process", action="store_true",
                         help="run every node in this process instead of separate processes")
