@@ -33,6 +33,27 @@ def test_loader_gives_aligned_ground_truth(run_dir):
     assert run.status.cycle_count[-1] == STEPS and run.formulation == "adaptive_gains"
 
 
+def test_only_the_scenario_duration_is_scored(run_dir, tmp_path):
+    # the same bag read with a scenario 0.2 s shorter: what the recorder kept after the end
+    # of the scenario (a run shutting down) is left out of the truth and the status
+    import shutil
+
+    import yaml
+
+    short = tmp_path / "short"
+    shutil.copytree(run_dir, short)
+    raw = yaml.safe_load((short / "scenario.yaml").read_text())
+    raw["duration"] = SCENARIO["duration"] - 0.2
+    (short / "scenario.yaml").write_text(yaml.safe_dump(raw))
+    run = load_run(short)
+    kept = round(raw["duration"] / 0.005) + 1
+    assert run.truth.size == kept and run.truth.t[-1] == pytest.approx(1.0 + raw["duration"])
+    assert run.status.t.size == kept and run.status.cycle_count[-1] == kept
+    metrics = analyze_run(short).metrics
+    assert metrics.sim_duration == pytest.approx(raw["duration"])
+    assert metrics.cycles == kept
+
+
 def test_replay_matches_the_controller_on_its_own_stamps(run_dir):
     analysis = analyze_run(run_dir)
     rows = analysis.run.controller_rows

@@ -38,6 +38,17 @@ class ControllerStatusLog:
     total_time_us: np.ndarray
     publish_time: np.ndarray
 
+    def during(self, t_start: float, t_end: float) -> "ControllerStatusLog":
+        """The messages stamped in [t_start, t_end] [s] (1 us of tolerance on stamps)."""
+        keep = (self.t >= t_start - 1e-6) & (self.t <= t_end + 1e-6)
+        publish = self.publish_time[keep] if self.publish_time.size == self.t.size \
+            else self.publish_time
+        return ControllerStatusLog(
+            t=self.t[keep], log_time=self.log_time[keep], qp_status=self.qp_status[keep],
+            qp_failures=self.qp_failures[keep], missed_deadlines=self.missed_deadlines[keep],
+            cycle_count=self.cycle_count[keep], total_time_us=self.total_time_us[keep],
+            publish_time=publish)
+
     @classmethod
     def from_messages(cls, topic: TopicMessages,
                       publish_time_ns=()) -> "ControllerStatusLog":

@@ -35,6 +35,11 @@ class GroundTruth:
         """Number of samples."""
         return self.t.size
 
+    def during(self, t_start: float, t_end: float) -> "GroundTruth":
+        """The samples stamped in [t_start, t_end] [s] (1 us of tolerance on stamps)."""
+        keep = (self.t >= t_start - 1e-6) & (self.t <= t_end + 1e-6)
+        return GroundTruth(self.t[keep], self.q[keep], self.v[keep], self.joint_names)
+
 
 def _first_by_stamp(topic: TopicMessages) -> dict[int, object]:
     """Messages by header stamp, the first one kept (lockstep may republish a state)."""

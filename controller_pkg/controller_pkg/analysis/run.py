@@ -159,7 +159,9 @@ def load_run(path, scenario=None) -> Run:
         scenario: a scenario file to use instead of the one next to the bag.
 
     Returns:
-        Run with the ground truth on the stamps common to both ground-truth topics.
+        Run with the ground truth on the stamps common to both ground-truth topics and the
+        controller status, both restricted to the scenario's duration (state 0 to state 0 +
+        ``duration``): what the recorder kept after the end (shutdown) is not scored.
 
     Raises:
         AnalysisError: naming the file and what is missing (bag, topic, scenario field).
@@ -183,9 +185,15 @@ def load_run(path, scenario=None) -> Run:
     robot = robot_for(resolved)
     truth = ground_truth_from_messages(topics[BASE_TOPIC], topics[JOINTS_TOPIC],
                                        robot.joint_names, str(bag))
-    settle = _nested(resolved.sim, "settle_time", DEFAULT_SETTLE_TIME)
+    t0 = float(_nested(resolved.sim, "settle_time", DEFAULT_SETTLE_TIME))
     status = ControllerStatusLog.from_messages(topics[STATUS_TOPIC], _publish_times(bag))
-    return Run(Path(path), bag, resolved, robot, truth, status, rows, float(settle))
+    # the scenario's duration only: the recorder keeps going while the run shuts down
+    t_end = t0 + resolved.duration
+    truth = truth.during(t0, t_end)
+    if not truth.size:
+        raise AnalysisError(bag, f"no ground truth between state 0 ({t0} s) and the end of the "
+                            f"scenario ({t_end} s)")
+    return Run(Path(path), bag, resolved, robot, truth, status.during(t0, t_end), rows, t0)
 
 
 def _publish_times(bag: Path) -> list[int]:
