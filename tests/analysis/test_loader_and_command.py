@@ -83,9 +83,22 @@ def test_analyze_writes_metrics_table_and_figures(run_dir, tmp_path, capsys):
     assert len(data["runs"]) == 2 and data["runs"][0]["rows"][0]["unit"] == "m"
     table = (out / "results.md").read_text()
     assert table.count("| adaptive_gains |") == 8
+    assert "HF RMS hdd" in table.splitlines()[2]
     for name in ("elbows", "left_shoulder"):
         png = out / f"analysis_test_{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_table_shows_the_high_frequency_chattering():
+    from controller_pkg.analysis.comparison_table import comparison_table
+    from controller_pkg.analysis.metrics import RowMetrics, RunMetrics
+
+    row = RowMetrics("elbows", "a/b", "distance", "position", "m", "viability", 0.04, 0.01,
+                     0.0, 1.0, 0.0, 0, 0.0, 0.5, rms_hdd_hf=0.0123)
+    run = RunMetrics("r", "s", "viability", 0, 0, 10, 1.0, 2.0, 1.0, None, None, (row,))
+    table = comparison_table([run])
+    assert table.rows[0][table.header.index("HF RMS hdd")] == "12.3"  # mm/s^2
+    assert table.rows[0][table.header.index("RMS hdd")] == "500"
 
 
 def _bag_with_clock_only(folder):

@@ -1,7 +1,8 @@
 """The comparison table of ``analyze``: one line per run x constraint row.
 
 Columns: run, formulation, constraint/row, unit, min h, max violation, velocity at bound,
-sign changes/s, RMS hdd, QP failures, missed deadlines, step time median / p99 [us].
+sign changes/s, RMS hdd, HF RMS hdd (RMS of hdd minus its zero-phase 3 Hz low-pass: the
+high-frequency chattering), QP failures, missed deadlines, step time median / p99 [us].
 Lengths are shown in mm (and mm/s, mm/s^2), angles in rad; the ``unit`` column gives the unit
 of min h and max violation, the others follow as unit/s and unit/s^2 (for velocity rows the
 RMS column is the RMS of h-dot, unit/s).
@@ -16,7 +17,7 @@ from controller_pkg.analysis.metrics import RowMetrics, RunMetrics
 DISPLAY = {"m": ("mm", 1e3), "m/s": ("mm/s", 1e3), "rad": ("rad", 1.0),
            "rad/s": ("rad/s", 1.0)}
 HEADER = ("run", "formulation", "constraint/row", "unit", "min h", "max viol.", "v at bound",
-          "sign ch./s", "RMS hdd", "QP fail", "missed", "step med/p99 [us]")
+          "sign ch./s", "RMS hdd", "HF RMS hdd", "QP fail", "missed", "step med/p99 [us]")
 _RIGHT = frozenset(range(4, len(HEADER)))
 
 
@@ -67,7 +68,8 @@ def _row_cells(run: RunMetrics, r: RowMetrics) -> tuple[str, ...]:
     step = f"{fmt(run.step_time_median_us)} / {fmt(run.step_time_p99_us)}"
     return (run.run, run.formulation, f"{r.constraint}/{r.row}", unit, fmt(r.min_h, k),
             fmt(r.max_violation, k), fmt(r.velocity_at_bound, k), fmt(r.sign_changes_per_s),
-            fmt(r.rms_hdd, k), str(run.qp_failures), str(run.missed_deadlines), step)
+            fmt(r.rms_hdd, k), fmt(r.rms_hdd_hf, k), str(run.qp_failures),
+            str(run.missed_deadlines), step)
 
 
 def comparison_table(runs: Sequence[RunMetrics]) -> ComparisonTable:
