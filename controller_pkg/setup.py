@@ -31,6 +31,7 @@ setup(
             "bag_replay = controller_pkg.ros.bag_replay:main",
             "mcap_recover = controller_pkg.recording.recover:main",
             "analyze = controller_pkg.analysis.analyze:main",
+            "run_campaign = controller_pkg.campaign.run_campaign:main",
         ],
     },
 )

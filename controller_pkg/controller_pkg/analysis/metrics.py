@@ -137,14 +137,15 @@ class RunMetrics:
 
     def to_dict(self) -> dict:
         """A JSON-serialisable dict (NaN and inf become None)."""
-        return _clean(dataclasses.asdict(self))
+        return json_ready(dataclasses.asdict(self))
 
 
-def _clean(x):
+def json_ready(x):
+    """``x`` with NaN and inf as None and numpy scalars as Python numbers (nested)."""
     if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
+        return {k: json_ready(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
-        return [_clean(v) for v in x]
+        return [json_ready(v) for v in x]
     if isinstance(x, float | np.floating):
         return float(x) if math.isfinite(x) else None
     if isinstance(x, np.integer):
