@@ -144,10 +144,10 @@ _COM_TASK = {"type": "com", "kp": 10.0, "weight": 100.0}
 
 def _elbow_drive(rng, side: str) -> tuple[dict, dict]:
     """(initial posture, posture target) that drive one elbow into the torso (IV-A)."""
-    s = -1.0 if side == "R" else 1.0
+    s = -1.0 if side == "R" else 1.0  # the side's outward sign of shoulder roll
     start = {f"{side}_SHOULDER_R": s * 0.8}
-    target = {f"{side}_SHOULDER_R": s * float(rng.uniform(0.1, 0.25)),
-              f"{side}_SHOULDER_Y": s * float(rng.uniform(0.5, 0.9))}
+    target = {f"{side}_SHOULDER_R": -s * float(rng.uniform(0.1, 0.25)),
+              f"{side}_SHOULDER_Y": -s * float(rng.uniform(0.5, 0.9))}
     return start, target
 
 
@@ -157,10 +157,11 @@ def collision_posture(rng, name: str, duration: float) -> tuple[dict, bool]:
     start, target = _elbow_drive(rng, side)
     cfg = {"type": "distance", "pairs": [["WAIST_R_S", f"{side}_ELBOW_P_S"]],
            "delta_min": [float(rng.uniform(0.04, 0.07))]}
-    timeline = [{"t": 0.1 * duration, "posture": target}]
-    return _base(name, f"{side} elbow driven into the torso by posture targets", duration,
-                 "distance", "collision", cfg, {"posture": _posture_task(), "com": _COM_TASK},
-                 timeline, start), True
+    timeline = [{"t": 0.05 * duration, "posture": target}]
+    kp = float(rng.uniform(20.0, 40.0))
+    return _base(name, f"{side} elbow driven into the torso by posture targets (kp {kp:.0f})",
+                 duration, "distance", "collision", cfg,
+                 {"posture": _posture_task(kp), "com": _COM_TASK}, timeline, start), True
 
 
 def collision_frame(rng, name: str, duration: float) -> tuple[dict, bool]:
@@ -269,16 +270,16 @@ def bound_into_state(rng, name: str, duration: float) -> tuple[dict, bool]:
     if rng.random() < 0.5:
         side = str(rng.choice(["R", "L"]))
         start, target = _elbow_drive(rng, side)
-        delta = 0.06
+        delta = 0.08  # the drive alone would bring the elbow to about 5 cm: it rests on it
         cfg = {"type": "distance", "pairs": [["WAIST_R_S", f"{side}_ELBOW_P_S"]],
                "delta_min": [delta]}
         raise_by, rate = float(rng.uniform(0.01, 0.03)), float(rng.uniform(0.05, 0.1))
         timeline = [{"t": 0.05 * duration, "posture": target},
                     {"t": t_move, "bound": "collision", "row": -1, "value": delta + raise_by,
                      "rate": rate}]
-        return _base(name, f"delta_min raised {raise_by * 1e3:.0f} mm at {rate} m/s onto the "
-                     f"resting {side} elbow", duration, "distance", "collision", cfg,
-                     {"posture": _posture_task(), "com": _COM_TASK}, timeline, start), True
+        return _base(name, f"delta_min raised {raise_by * 1e3:.0f} mm at {rate:.3f} m/s onto "
+                     f"the resting {side} elbow", duration, "distance", "collision", cfg,
+                     {"posture": _posture_task(30.0), "com": _COM_TASK}, timeline, start), True
     joint, direction = ARM_JOINTS[int(rng.integers(len(ARM_JOINTS)))]
     q0 = HALF_SITTING.get(joint, 0.0)
     bound = q0 + direction * 0.3

@@ -1,0 +1,186 @@
+"""A short campaign (fixed seed, one scenario per class, 2 s each, four formulations).
+
+The campaign plays each drawn scenario in lockstep in this process (controller library and
+sim_bridge's simulator, no DDS) and scores it from the ground truth. The first test checks that
+this harness is the nodes' code path: on IV-A, the ground truth it gives equals the one of
+``run_in_process`` (the three nodes over DDS). The invariants asserted are the issue's targets
+for adaptive gains; those that do not hold today are strict xfails naming why.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from controller_pkg.analysis.run import load_run
+from controller_pkg.campaign import (
+    CAMPAIGN_FORMULATIONS,
+    SCENARIO_CLASSES,
+    claim_checks,
+    claims_table,
+    class_table,
+    generate,
+    ratio_median,
+    run_campaign,
+    run_lockstep,
+    score_run,
+)
+from controller_pkg.campaign.claims_table import ADAPTIVE, claims_text
+from controller_pkg.campaign.run_score import RunScore, base_motion
+from controller_pkg.ros.scenario_runner import run_in_process
+from controller_pkg.scenario import load_scenario, parse_scenario
+
+SEED, N, DURATION = 7, len(SCENARIO_CLASSES), 2.0
+
+
+@pytest.fixture(scope="module")
+def campaign():
+    c = run_campaign(N, SEED, DURATION)
+    print("\n" + c.text())
+    return c
+
+
+def adaptive(campaign, compatible=True):
+    return [s for s in campaign.scores if s.formulation == ADAPTIVE
+            and s.compatible == compatible]
+
+
+def test_lockstep_harness_gives_the_ground_truth_of_the_nodes(tmp_path):
+    scenario = dataclasses.replace(
+        load_scenario("scenarios/iva_collision.yaml", "adaptive_gains"), duration=1.2)
+    run_in_process(scenario, tmp_path / "nodes")
+    nodes = load_run(tmp_path / "nodes").truth
+    harness = run_lockstep(scenario).truth
+    index = {round(t * 1e9): i for i, t in enumerate(harness.t)}
+    common = [(i, index[round(t * 1e9)]) for i, t in enumerate(nodes.t)
+              if round(t * 1e9) in index]
+    assert len(common) >= round(scenario.duration / 0.005)  # every state from state 1 on
+    a = np.array([nodes.q[i] for i, _ in common])
+    b = np.array([harness.q[j] for _, j in common])
+    worst = float(np.abs(a - b).max())
+    moved = float(np.abs(b[-1, 7:] - b[0, 7:]).max())
+    print(f"{len(common)} common states, largest difference {worst:.3g}, motion {moved:.3g}")
+    assert moved > 0.1  # the shoulder targets moved the arms: the comparison is not trivial
+    assert worst < 1e-9
+
+
+def test_a_seed_reproduces_the_campaign(campaign):
+    again = generate(N, SEED, DURATION)
+    assert [g.raw for g in again] == [g.raw for g in campaign.scenarios]
+    assert [g.raw for g in generate(N, SEED + 1, DURATION)] != [g.raw for g in again]
+    # and a run is deterministic: the same scenario scores the same
+    g = campaign.scenarios[0]
+    first = next(s for s in campaign.scores if s.scenario == g.name)
+    rerun = score_run(run_lockstep(parse_scenario(g.raw, first.formulation)),
+                      g.scenario_class, g.compatible)
+    assert dataclasses.replace(rerun, wall_time=0.0) == dataclasses.replace(first,
+                                                                           wall_time=0.0)
+
+
+def test_the_tables_cover_every_class_and_formulation(campaign):
+    assert {g.scenario_class for g in campaign.scenarios} == set(SCENARIO_CLASSES)
+    assert len(campaign.scores) == N * len(CAMPAIGN_FORMULATIONS)
+    table = claims_table(campaign.scores)
+    assert [r[0] for r in table.rows] == list(CAMPAIGN_FORMULATIONS)
+    assert all(r[1] == str(N) for r in table.rows)
+    assert len(class_table(campaign.scores).rows) == N * len(CAMPAIGN_FORMULATIONS)
+    text = claims_text(campaign.scores)
+    assert "Targets for adaptive gains:" in text and "HF ratio adaptive/f" in text
+    # every analysed constraint was reached by the drive of its class, for every formulation
+    inactive = [(s.scenario, s.formulation) for s in campaign.scores if s.time_active <= 0.0]
+    assert not inactive, inactive
+
+
+def test_adaptive_gains_do_not_fall_on_compatible_sets(campaign):
+    runs = adaptive(campaign)
+    assert len(runs) == N - 1
+    fallen = [(s.scenario, round(s.base_drop, 3), round(s.max_tilt, 3)) for s in runs if s.fell]
+    assert not fallen, fallen
+
+
+def test_adaptive_gains_chatter_less_than_every_baseline(campaign):
+    for f, target in (("velocity_damper", 0.1), ("viability", 1 / 3),
+                      ("viability_delprete", 1 / 3)):
+        r = ratio_median(campaign.scores, f, "hf_chattering")
+        print(f"HF chattering median adaptive/{f}: {r:.3g} (target <= {target:.2g})")
+        assert r <= target
+
+
+#: Classes where adaptive gains miss a target today, and why (strict xfails below).
+SHRINKING = "com_polygon_shrinking"
+SHRINKING_WHY = ("the CoM polygon shrinking under a reach: the QP fails as the edges close "
+                 "(2 held cycles) and the CoM ends 4.3 mm out; for the relaxed, always-solvable "
+                 "QP (issue 11 item 1, not merged)")
+INCOMPATIBLE_WHY = ("the incompatible set: every formulation's QP fails once the windows "
+                    "close (held commands); for the relaxed QP (issue 11 item 1, not merged)")
+
+
+def by_class(campaign, cls, include=True):
+    return [s for s in adaptive(campaign) + adaptive(campaign, False)
+            if (s.scenario_class == cls) == include]
+
+
+def test_adaptive_gains_hold_compatible_sets_within_2mm(campaign):
+    beyond = [(s.scenario, s.violation_m, s.violation_rad)
+              for s in by_class(campaign, SHRINKING, include=False)
+              if s.compatible and not s.violation_ok]
+    assert not beyond, beyond
+
+
+@pytest.mark.xfail(strict=True, reason=SHRINKING_WHY)
+def test_adaptive_gains_hold_a_shrinking_com_polygon_within_2mm(campaign):
+    runs = by_class(campaign, SHRINKING)
+    assert runs and all(s.violation_ok for s in runs)
+
+
+def test_adaptive_gains_track_a_bound_moved_into_the_state_within_1mm(campaign):
+    runs = by_class(campaign, "bound_into_state")
+    lags = [s.tracking_error for s in runs]
+    print(f"bound moved into the state: adaptive lag {lags}")
+    assert runs and all(lag is not None and lag <= 1e-3 for lag in lags)
+
+
+def test_no_qp_failure_on_the_other_classes(campaign):
+    failed = [(s.scenario, s.qp_failures, s.first_failure) for s in adaptive(campaign)
+              if s.scenario_class != SHRINKING and s.qp_failures]
+    assert not failed, failed
+
+
+@pytest.mark.xfail(strict=True, reason=SHRINKING_WHY)
+def test_no_qp_failure_on_a_shrinking_com_polygon(campaign):
+    assert not any(s.qp_failures for s in by_class(campaign, SHRINKING))
+
+
+@pytest.mark.xfail(strict=True, reason=INCOMPATIBLE_WHY)
+def test_no_qp_failure_left_unhandled_on_incompatible_sets(campaign):
+    runs = adaptive(campaign, compatible=False)
+    assert runs and not any(s.qp_failures for s in runs)
+
+
+def _score(formulation, scenario="s", hf=1.0, fell=False, compatible=True):
+    return RunScore(scenario, "c", compatible, formulation, fell, 0.0, 0.0, 0, "", 0.0, None,
+                    hf, 1.0, None, None, 1.0)
+
+
+def test_claims_judge_the_figures():
+    scores = [_score(ADAPTIVE, "a", 0.05), _score("velocity_damper", "a", 1.0),
+              _score(ADAPTIVE, "b", 0.3), _score("velocity_damper", "b", 1.0),
+              _score(ADAPTIVE, "c", 2.0), _score("velocity_damper", "c", 1.0)]
+    assert ratio_median(scores, "velocity_damper", "hf_chattering") == pytest.approx(0.3)
+    checks = {c.text: c.holds for c in claim_checks(scores)}
+    assert checks["0 falls (compatible sets)"] is True
+    assert checks["HF chattering median adaptive/velocity_damper <= 0.1"] is False
+    assert checks["HF chattering median adaptive/viability <= 0.33"] is None
+    scores[0] = dataclasses.replace(scores[0], fell=True)
+    assert not next(c for c in claim_checks(scores) if "falls" in c.text).holds
+
+
+def test_base_motion_is_drop_and_tilt():
+    class Truth:
+        q = np.zeros((3, 7))
+    Truth.q[:, 2] = [0.8, 0.78, 0.72]
+    angle = np.deg2rad(12.0)
+    Truth.q[:, 3:7] = [[0, 0, 0, 1], [np.sin(angle / 2), 0, 0, np.cos(angle / 2)],
+                       [0, 0, np.sin(0.3), np.cos(0.3)]]  # the last: a yaw, no tilt
+    drop, tilt = base_motion(Truth)
+    assert drop == pytest.approx(0.08) and tilt == pytest.approx(angle)
