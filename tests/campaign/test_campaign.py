@@ -184,3 +184,23 @@ def test_base_motion_is_drop_and_tilt():
                        [0, 0, np.sin(0.3), np.cos(0.3)]]  # the last: a yaw, no tilt
     drop, tilt = base_motion(Truth)
     assert drop == pytest.approx(0.08) and tilt == pytest.approx(angle)
+
+
+def test_campaign_writes_scores_claims_and_scenarios(campaign, tmp_path):
+    import json
+
+    written = campaign.write(tmp_path / "out")
+    data = json.loads(written["scores"].read_text())
+    assert data["seed"] == SEED and len(data["runs"]) == len(campaign.scores)
+    assert "HF ratio adaptive/f" in written["claims"].read_text()
+    files = sorted(p.stem for p in written["scenarios"].glob("*.yaml"))
+    assert files == sorted(g.name for g in campaign.scenarios)
+    # a written scenario is a scenario file: run_scenario and analyze load it
+    load_scenario(written["scenarios"] / f"{files[0]}.yaml", "viability_delprete")
+
+
+def test_run_campaign_rejects_bad_arguments(capsys):
+    from controller_pkg.campaign.run_campaign import main
+
+    assert main(["--n", "0", "--quiet"]) == 2
+    assert "n" in capsys.readouterr().err
