@@ -164,8 +164,8 @@ def test_no_qp_failure_left_unhandled_on_incompatible_sets(campaign):
 
 
 def _score(formulation, scenario="s", hf=1.0, fell=False, compatible=True):
-    return RunScore(scenario, "c", compatible, formulation, fell, 0.0, 0.0, 0, "", 0.0, None,
-                    hf, 1.0, None, None, 1.0)
+    return RunScore(scenario, "c", compatible, formulation, fell, 0.0, 0.0, 0, "", 0, 0.0, 0.0,
+                    None, hf, 1.0, None, None, 1.0)
 
 
 def test_claims_judge_the_figures():

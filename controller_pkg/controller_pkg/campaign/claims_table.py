@@ -3,7 +3,8 @@ r"""The claims table of a campaign: each formulation's figures, and adaptive gai
 Per formulation f, over the campaign's runs (:class:`~.run_score.RunScore`):
 
 - falls on compatible and on incompatible sets (count of runs);
-- QP failures: failed cycles in all, and runs with any;
+- QP failures: failed cycles (command held) in all, and runs with any; relaxed cycles (the
+  relaxed QP solved an infeasible hard one) in all, and runs with any;
 - violation beyond the target (2 mm, 0.01 rad) on compatible sets (count of runs), and the
   largest violation, lengths in mm and angles in mrad;
 - HF chattering ratio: the median over scenarios of
@@ -26,10 +27,12 @@ from controller_pkg.campaign.run_score import RunScore
 ADAPTIVE = "adaptive_gains"
 
 CLAIMS_HEADER = ("formulation", "runs", "falls (compat.)", "falls (incompat.)",
-                 "QP fail cycles (runs)", "viol. > target (compat.)", "max viol. mm | mrad",
+                 "QP fail cycles (runs)", "relaxed cycles (runs)", "viol. > target (compat.)",
+                 "max viol. mm | mrad",
                  "HF ratio adaptive/f", "tracking err. med/max mm | mrad",
                  "tracking ratio adaptive/f")
-CLASS_HEADER = ("class", "formulation", "runs", "falls", "QP fail runs", "max viol. mm | mrad",
+CLASS_HEADER = ("class", "formulation", "runs", "falls", "QP fail runs", "relaxed runs",
+                "max viol. mm | mrad",
                 "HF chattering med", "HF ratio adaptive/f", "tracking err. max mm | mrad")
 
 
@@ -94,6 +97,7 @@ def claims_table(scores: Sequence[RunScore]) -> ComparisonTable:
             f, str(len(runs)), str(sum(s.fell for s in compat)),
             str(sum(s.fell for s in runs if not s.compatible)),
             f"{failed} ({sum(s.qp_failures > 0 for s in runs)})",
+            f"{sum(s.relaxed_cycles for s in runs)} ({sum(s.relaxed_cycles > 0 for s in runs)})",
             str(sum(not s.violation_ok for s in compat)), _viol(compat),
             fmt(ratio_median(scores, f, "hf_chattering")),
             f"{_tracking(runs, _median)} / {_tracking(runs, _largest)}",
@@ -112,7 +116,8 @@ def class_table(scores: Sequence[RunScore]) -> ComparisonTable:
             runs = [s for s in in_class if s.formulation == f]
             rows.append((
                 c, f, str(len(runs)), str(sum(s.fell for s in runs)),
-                str(sum(s.qp_failures > 0 for s in runs)), _viol(runs),
+                str(sum(s.qp_failures > 0 for s in runs)),
+                str(sum(s.relaxed_cycles > 0 for s in runs)), _viol(runs),
                 fmt(_median([s.hf_chattering for s in runs])),
                 fmt(ratio_median(in_class, f, "hf_chattering")), _tracking(runs, _largest),
             ))
@@ -143,7 +148,9 @@ def claim_checks(scores: Sequence[RunScore]) -> list[Claim]:
               not any(s.fell for s in compat) if compat else None),
         Claim("0 QP failures left unhandled (every set)",
               f"{sum(s.qp_failures for s in adaptive)} failed cycles in "
-              f"{sum(s.qp_failures > 0 for s in adaptive)} runs",
+              f"{sum(s.qp_failures > 0 for s in adaptive)} runs; relaxed: "
+              f"{sum(s.relaxed_cycles for s in adaptive)} cycles in "
+              f"{sum(s.relaxed_cycles > 0 for s in adaptive)} runs",
               not any(s.qp_failures for s in adaptive) if adaptive else None),
         Claim("violation <= 2 mm / 0.01 rad (compatible sets)",
               f"{sum(not s.violation_ok for s in compat)} runs beyond; max {_viol(compat)}",

@@ -46,6 +46,8 @@ class LockstepRun:
         cycles: control cycles run.
         qp_failures: cycles whose step raised (QP or estimation failure): command held.
         first_failure: the first failure's message ("" when none).
+        relaxed_cycles: cycles solved by the relaxed QP (the hard one was infeasible).
+        max_relaxation: the largest relaxation of a row over the run (0 when none).
         command_rejections: commands the simulator's guard refused (held there).
         step_time_us: controller step durations in [us], shape (cycles,) (NaN when failed).
         wall_time: wall-clock duration of the run in [s].
@@ -57,6 +59,8 @@ class LockstepRun:
     cycles: int
     qp_failures: int
     first_failure: str
+    relaxed_cycles: int
+    max_relaxation: float
     command_rejections: int
     step_time_us: np.ndarray
     wall_time: float
@@ -120,6 +124,7 @@ def run_lockstep(scenario: Scenario) -> LockstepRun:
     v = np.empty((steps + 1, 6 + n))
     step_us = np.full(steps + 1, np.nan)
     failures, rejections, first = 0, 0, ""
+    relaxed, max_relaxation = 0, 0.0
     wall0 = time.perf_counter()
     for k in range(steps + 1):
         gt = sim.ground_truth()
@@ -135,6 +140,10 @@ def run_lockstep(scenario: Scenario) -> LockstepRun:
             result = controller.step(t[k], joints.position, (quat, imu.angular_velocity))
             command = result.command
             step_us[k] = 1e6 * result.times.total
+            if result.relaxation is not None:
+                relaxed += 1
+                max_relaxation = max(max_relaxation, float(np.max(result.relaxation,
+                                                                  initial=0.0)))
         except ControllerError as exc:
             failures += 1
             first = first or f"t = {t[k] - t[0]:.3f} s: {exc}"
@@ -148,5 +157,5 @@ def run_lockstep(scenario: Scenario) -> LockstepRun:
             sim.advance()
     q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
     truth = GroundTruth(t, q, v, tuple(robot.joint_names))
-    return LockstepRun(scenario, truth, seconds(t0_ns), steps + 1, failures, first, rejections,
-                       step_us, time.perf_counter() - wall0)
+    return LockstepRun(scenario, truth, seconds(t0_ns), steps + 1, failures, first, relaxed,
+                       max_relaxation, rejections, step_us, time.perf_counter() - wall0)

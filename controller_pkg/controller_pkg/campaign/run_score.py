@@ -4,7 +4,9 @@ Over the scenario's duration (state 0 to state 0 + duration, what :func:`run_loc
 
 - **fall**: the true base dropped more than :data:`FALL_DROP` below its height at state 0, or
   tilted more than :data:`FALL_TILT` from the vertical, at any sample;
-- **QP failures**: cycles whose controller step failed (the command was held);
+- **QP failures**: cycles whose controller step failed (the command was held), and **relaxed
+  cycles**: cycles the relaxed QP solved because the hard one was infeasible (reported by the
+  controller's ``StepResult.relaxation``, as ``/controller/status`` reports them);
 - **violation**: per analysed constraint, the largest ``max(0, -h)`` over its rows, h replayed
   on the ground truth (:func:`~controller_pkg.analysis.constraint_replay.replay_constraints`);
   reported per unit, ``violation_m`` [m] (distances, CoM, boxes) and ``violation_rad`` [rad]
@@ -49,6 +51,8 @@ class RunScore:
         max_tilt: largest tilt of the base from the vertical in [rad].
         qp_failures: failed cycles (held).
         first_failure: the first failure's message.
+        relaxed_cycles: cycles solved by the relaxed QP.
+        max_relaxation: the largest relaxation of a row, in the row's unit per s^2.
         violation_m: largest violation of a length constraint in [m], None without one.
         violation_rad: largest violation of an angle constraint in [rad], None without one.
         hf_chattering: largest HF RMS of the true hdd over the analysed rows, or None.
@@ -67,6 +71,8 @@ class RunScore:
     max_tilt: float
     qp_failures: int
     first_failure: str
+    relaxed_cycles: int
+    max_relaxation: float
     violation_m: float | None
     violation_rad: float | None
     hf_chattering: float | None
@@ -138,6 +144,7 @@ def score_run(run: LockstepRun, scenario_class: str, compatible: bool) -> RunSco
         formulation=sc.formulation, fell=bool(drop > FALL_DROP or tilt > FALL_TILT),
         base_drop=drop,
         max_tilt=tilt, qp_failures=run.qp_failures, first_failure=run.first_failure,
+        relaxed_cycles=run.relaxed_cycles, max_relaxation=run.max_relaxation,
         violation_m=viol["m"], violation_rad=viol["rad"], hf_chattering=hf,
         time_active=active, tracking_m=lag["m"], tracking_rad=lag["rad"],
         wall_time=run.wall_time)
