@@ -33,6 +33,27 @@ def test_loader_gives_aligned_ground_truth(run_dir):
     assert run.status.cycle_count[-1] == STEPS and run.formulation == "adaptive_gains"
 
 
+def test_only_the_scenario_duration_is_scored(run_dir, tmp_path):
+    # the same bag read with a scenario 0.2 s shorter: what the recorder kept after the end
+    # of the scenario (a run shutting down) is left out of the truth and the status
+    import shutil
+
+    import yaml
+
+    short = tmp_path / "short"
+    shutil.copytree(run_dir, short)
+    raw = yaml.safe_load((short / "scenario.yaml").read_text())
+    raw["duration"] = SCENARIO["duration"] - 0.2
+    (short / "scenario.yaml").write_text(yaml.safe_dump(raw))
+    run = load_run(short)
+    kept = round(raw["duration"] / 0.005) + 1
+    assert run.truth.size == kept and run.truth.t[-1] == pytest.approx(1.0 + raw["duration"])
+    assert run.status.t.size == kept and run.status.cycle_count[-1] == kept
+    metrics = analyze_run(short).metrics
+    assert metrics.sim_duration == pytest.approx(raw["duration"])
+    assert metrics.cycles == kept
+
+
 def test_replay_matches_the_controller_on_its_own_stamps(run_dir):
     analysis = analyze_run(run_dir)
     rows = analysis.run.controller_rows
@@ -62,9 +83,22 @@ def test_analyze_writes_metrics_table_and_figures(run_dir, tmp_path, capsys):
     assert len(data["runs"]) == 2 and data["runs"][0]["rows"][0]["unit"] == "m"
     table = (out / "results.md").read_text()
     assert table.count("| adaptive_gains |") == 8
+    assert "HF RMS hdd" in table.splitlines()[2]
     for name in ("elbows", "left_shoulder"):
         png = out / f"analysis_test_{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_table_shows_the_high_frequency_chattering():
+    from controller_pkg.analysis.comparison_table import comparison_table
+    from controller_pkg.analysis.metrics import RowMetrics, RunMetrics
+
+    row = RowMetrics("elbows", "a/b", "distance", "position", "m", "viability", 0.04, 0.01,
+                     0.0, 1.0, 0.0, 0, 0.0, 0.5, rms_hdd_hf=0.0123)
+    run = RunMetrics("r", "s", "viability", 0, 0, 10, 1.0, 2.0, 1.0, None, None, (row,))
+    table = comparison_table([run])
+    assert table.rows[0][table.header.index("HF RMS hdd")] == "12.3"  # mm/s^2
+    assert table.rows[0][table.header.index("RMS hdd")] == "500"
 
 
 def _bag_with_clock_only(folder):

@@ -465,7 +465,8 @@ def main(argv=None) -> int:
         "into runs/iva_viability)")
     parser.add_argument("scenario", help="scenario file (scenarios/*.yaml)")
     parser.add_argument("--formulation", help="formulation of the constraints marked "
-                        "'selected' (adaptive_gains, velocity_damper, viability)")
+                        "'selected' (adaptive_gains, velocity_damper, viability, "
+                        "viability_delprete)")
     parser.add_argument("--out", help="output folder (default runs/<name>_<formulation>); "
                         "refused if not empty, unless --force")
     parser.add_argument("--force", action="store_true",
