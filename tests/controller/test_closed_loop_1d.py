@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from controller_pkg.constraints import ConstraintKind, ConstraintRows
+from controller_pkg.constraints.bound import Bound
 from controller_pkg.formulations import AdaptiveGains, VelocityDamper, Viability
 
 DT_SIM, N_SUB = 1e-3, 5
@@ -24,39 +25,47 @@ RES, NOISE = 1e-4, 5e-5
 VEL_FLOOR = 0.02  # [rad/s]: about the finite-difference velocity noise (RES / DT)
 
 
-def simulate(form, seed=0, *, duration=3.0, kp_s=1e4, kd_s=200.0, P=25.0, D=10.0):
-    """Closed loop; returns per-1 ms arrays (q, qd, qdd, active) of the true joint."""
+def simulate(form, seed=0, *, duration=3.0, kp_s=1e4, kd_s=200.0, P=25.0, D=10.0,
+             bound_events=()):
+    """Closed loop; returns per-1 ms arrays (q, qd, qdd, active, bound) of the true joint.
+
+    ``bound_events``: (t [s], new q_max, rate [rad/s]) commands, as a BoundCommand moves it.
+    """
     rng = np.random.default_rng(seed)
     q = qd = 0.0
     q_ref = qd_ref = 0.0
     q_prev = None
-    J, drift, zero = np.array([[-1.0]]), np.zeros(1), np.zeros(1)
-    out = np.empty((int(duration / DT) * N_SUB, 4))
+    bound, events = Bound([Q_MAX]), sorted(bound_events)
+    J, drift = np.array([[-1.0]]), np.zeros(1)
+    out = np.empty((int(duration / DT) * N_SUB, 5))
     i = 0
-    for _ in range(int(duration / DT)):
+    for k in range(int(duration / DT)):
+        while events and k * DT >= events[0][0]:
+            _, value, rate = events.pop(0)
+            bound.set(value, rate, k * DT)
+        b, bd = bound.value(k * DT), bound.rate(k * DT)
         q_meas = np.round((q + NOISE * rng.standard_normal()) / RES) * RES
         qd_meas = 0.0 if q_prev is None else (q_meas - q_prev) / DT
         q_prev = q_meas
         u = -P * (q_meas - TARGET) - D * qd_meas
-        c = ConstraintRows(ConstraintKind.POSITION, np.array([Q_MAX - q_meas]),
-                           np.array([-qd_meas]), J, drift, np.array([q_meas]),
-                           np.array([Q_MAX]), zero, ("q:upper",))
+        c = ConstraintRows(ConstraintKind.POSITION, b - q_meas, bd - qd_meas, J, drift,
+                           np.array([q_meas]), b, bd, ("q:upper",))
         rows = form.rows(c, DT)
         qdd = min(u, -rows.lower[0])  # J qdd >= lower with J = -1 (lower = -inf: no clip)
         q_ref += qd_ref * DT + 0.5 * qdd * DT**2  # from the previous reference, not measured
         qd_ref += qdd * DT
-        for _ in range(N_SUB):
+        for j in range(N_SUB):
             acc = kp_s * (q_ref - q) + kd_s * (qd_ref - qd)
             qd += acc * DT_SIM
             q += qd * DT_SIM
-            out[i] = q, qd, acc, rows.active[0]
+            out[i] = q, qd, acc, rows.active[0], bound.value(k * DT + j * DT_SIM)[0]
             i += 1
     return out
 
 
 def metrics(log):
     """(violation [rad], RMS true qdd while active [rad/s^2], sign changes/s, final gap [rad])."""
-    q, qd, acc, active = log.T
+    q, qd, acc, active, _ = log.T
     active = active.astype(bool)
     moving = active & (np.abs(qd) > VEL_FLOOR)
     flips = np.count_nonzero(np.diff(np.sign(qd[moving])) != 0)
@@ -85,3 +94,38 @@ def test_adaptive_gains_hold_the_bound_without_chattering(seed):
     # sign changes: adaptive 0/s, damper about 2/s, viability about 21/s
     assert results["viability"][2] > 5.0 and results["damper"][2] > 0.5
     assert flips_a <= 0.2 * min(results["damper"][2], results["viability"][2])
+
+
+RAMP_AT, RAMP_TO, RAMP_RATE = 2.0, Q_MAX - 0.03, 0.1  # the bound moves 3 cm into the state
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_adaptive_gains_follow_a_bound_moving_into_the_state(seed):
+    """Resting on the bound (the task pushes beyond it), the bound moves 3 cm in at 0.1 m/s.
+
+    The ramp start is a bound event: the gains are re-latched from the state after it (h ~ 0,
+    hd = -0.1), at the sampling limit, so the joint is pushed along with the bound. Measured
+    (seeds 0-1): adaptive stays 0.1-0.15 mrad inside (with the gains latched at rest, as
+    before bound events re-latched: 4.1 mrad behind), damper 0.3-0.5 mrad inside; RMS true qdd
+    after the ramp ends 0.13 rad/s^2 (adaptive, gains relaxed at the ramp's end) against 2.3-2.6
+    (damper).
+    """
+    events = [(RAMP_AT, RAMP_TO, RAMP_RATE)]
+    ramp_end = RAMP_AT + 0.03 / RAMP_RATE
+    results = {}
+    for name, make in (("adaptive", lambda: AdaptiveGains(H_D)),
+                       ("damper", lambda: VelocityDamper(H_D))):
+        form = make()
+        q, qd, acc, active, b = simulate(form, seed, duration=4.0, bound_events=events).T
+        t = np.arange(q.size) * DT_SIM
+        lag = float((q - b)[t >= RAMP_AT].max())  # > 0: the joint is behind (past) the bound
+        after = (t > ramp_end + 0.2) & active.astype(bool)
+        rms_after = float(np.sqrt(np.mean(acc[after] ** 2)))
+        results[name] = lag, rms_after, form
+        print(f"{name:9s} lag {1e3 * lag:.3f} mrad, RMS qdd after the ramp {rms_after:.2f} "
+              f"rad/s^2, final gap {1e3 * (b - q)[-500:].mean():.3f} mrad")
+    lag_a, rms_a, form = results["adaptive"]
+    assert lag_a < 1e-3  # tracked within 1 mm (rad) while it moves
+    assert np.all(b[-1] - q[-500:] > -3 * NOISE)  # and held once it stopped
+    assert form.gains[1][0] < 20.0  # relaxed at the ramp's end (1/dt-limited Kv: 258 1/s)
+    assert rms_a < 0.5 * results["damper"][1]

@@ -105,6 +105,66 @@ def test_adaptive_rows_latch_and_reset():
     assert form.gains[0].size == 0
 
 
+def moving(h, hd, bound, rate):
+    """One row whose bound is ``bound`` moving at ``rate`` (hd already includes -rate)."""
+    return ConstraintRows(ConstraintKind.POSITION, np.array([h]), np.array([hd]),
+                          np.ones((1, 1)), np.zeros(1), np.array([h + bound]),
+                          np.array([bound]), np.array([rate]), ("r0",))
+
+
+def test_bound_events_relatch_the_gains():
+    """A ramp start, a ramp end and a step re-latch; a ramp in progress does not."""
+    form = AdaptiveGains(0.04, xi=1.2, rate_min=5.0)
+    s = 1 + np.sqrt(1 - 1.2**-2)
+    form.rows(moving(0.001, 0.0, 0.06, 0.0), DT)  # resting near the bound
+    assert form.gains[1][0] == pytest.approx(2 * 5.0 / s)
+    # the bound starts moving into the state at 0.1: h0 ~ 0, hd0 = -0.1 -> sampling limit
+    form.rows(moving(0.0005, -0.1, 0.06, 0.1), DT)
+    assert form.gains[1][0] == pytest.approx(2 / DT / s)
+    # the ramp goes on (bound advanced by rate dt): the gains stay, whatever the state does
+    form.rows(moving(0.0002, -0.02, 0.06 + 0.1 * DT, 0.1), DT)
+    assert form.gains[1][0] == pytest.approx(2 / DT / s)
+    # the ramp stops: hd0 = +0.1, moving away from the bound: back to rate_min's gains
+    form.rows(moving(0.0002, 0.1, 0.06 + 0.2 * DT, 0.0), DT)
+    assert form.gains[1][0] == pytest.approx(2 * 5.0 / s)
+    # a step of the bound past the state: violated-start gains (Fig. 6), not the limit
+    form.rows(moving(-0.02, 0.0, 0.09, 0.0), DT)
+    assert form.gains[1][0] == pytest.approx(2 * 5.0 / s)
+    # the same state without any bound event keeps its gains
+    form.rows(moving(-0.02, -0.1, 0.09, 0.0), DT)
+    assert form.gains[1][0] == pytest.approx(2 * 5.0 / s)
+
+
+def test_activation_gains_are_capped_at_the_sampling_limit():
+    # fast approach, on the bound, just past it, deep past it and fast (violated branch)
+    h0, hd0 = np.array([0.04, 1e-4, -1e-5, -0.1]), np.array([-100.0, -0.1, -0.1, -10.0])
+    kp, kv = activation_gains(h0, hd0, 0.04, 1.2, 5.0, rate_max=1 / DT)
+    np.testing.assert_allclose(kv, 2 / DT / (1 + np.sqrt(1 - 1.2**-2)))
+
+
+def test_deceleration_budget_activates_early_and_asks_for_a_max():
+    """With a_max, a fast approach activates where eq. 27 asks exactly the budget, not at h_d."""
+    a_max, h_d = 20.0, 0.04
+    form = AdaptiveGains(h_d, a_max=a_max)
+    h, hd = 0.3, -2.0  # hd^2 / h = 13 < 20: not yet
+    assert not form.rows(rows(h, hd), DT).active[0]
+    asked, h_on = [], None
+    while h > 0.0 and hd < -1e-3:
+        out = form.rows(rows(h, hd), DT)
+        if out.active[0]:
+            h_on = h if h_on is None else h_on
+            asked.append(out.lower[0])
+        hdd = out.lower[0] if out.active[0] else 0.0
+        hd += hdd * DT
+        h += hd * DT
+    assert h_on == pytest.approx(4.0 / a_max, abs=2.0 * DT)  # hd^2 / a_max = 0.2, not h_d
+    assert asked[0] == pytest.approx(a_max, rel=0.05)  # the first cycle past the trigger
+    assert max(asked) <= 1.05 * a_max  # and less after it
+    assert h > 0.0  # the ODE solution stays viable
+    # without the budget the same approach activates at h_d and asks hd^2 / h_d = 100
+    assert AdaptiveGains(h_d).rows(rows(h_d, -2.0), DT).lower[0] == pytest.approx(4.0 / h_d)
+
+
 def test_nonlinear_gains_closed_loop_stays_positive():
     """Double integrator pushed into the bound: the saturated ODI never crosses h = 0."""
     for hd0 in (-0.05, -0.5, -2.0):
@@ -173,6 +233,7 @@ def test_registry_and_config():
     ("adaptive_gains", {"h_d": 0.04, "gamma": 0}, "f.gamma"),
     ("adaptive_gains", {"h_d": 0.04, "rate_min": "x"}, "f.rate_min"),
     ("adaptive_gains", {"h_d": 0.04, "kp": 3}, "f.kp"),
+    ("adaptive_gains", {"h_d": 0.04, "a_max": 0.0}, "f.a_max"),
     ("velocity_damper", {"alpha": 1.0}, "f.h_d"),
     ("velocity_damper", {"h_d": 0.1, "alpha": 0.0}, "f.alpha"),
     ("velocity_damper", {"h_d": 0.1, "always_active": "yes"}, "f.always_active"),

@@ -94,7 +94,8 @@ def test_ivc_velocity_bound_holds_with_gamma_10(tmp_path_factory):
 
 
 @pytest.mark.parametrize("name", ["iva_collision", "iva_variable_bound",
-                                  "ivb_com_joint_limits", "ivc_relative_velocity"])
+                                  "ivb_com_joint_limits", "ivc_relative_velocity",
+                                  "bound_moving_into_state"])
 def test_scenario_files_are_valid(name):
     s = load_scenario(f"{SCENARIOS}/{name}.yaml")
     assert s.duration > 0 and s.timeline
@@ -122,3 +123,22 @@ def test_ivb_com_polygon_and_shoulder_limits_together(tmp_path_factory):
     # CoM: the paper reports <= 2 mm brief overshoots on HRP-4; here the left-arm swing with
     # ankle compliance gives about 10 mm (a known gap, see the scenario file): bound it.
     assert max(r.max_violation for r in com) < 0.015
+
+
+def test_a_bound_moving_into_the_state_is_followed_within_1mm(tmp_path_factory):
+    """Issue 11 item 3: resting on delta_min, the bound moves 3 cm into the state at 0.1 m/s.
+
+    Measured (lockstep): adaptive 0 mm behind (0.2 mm ahead; 7.3 mm behind with the gains
+    latched at rest, before bound events re-latched), velocity damper 0.5 mm, viability 0.6 mm.
+    """
+    a = run(tmp_path_factory, "bound_moving_into_state", "adaptive_gains")
+    assert a.metrics.qp_failures == 0
+    trace = next(t for t in a.traces if t.name == "elbows")
+    t = trace.t - STATE0_TIME
+    rest, moving = np.searchsorted(t, 3.95), t >= 4.0
+    print(f"h at rest before the ramp: {1e3 * trace.h[rest].round(5)} mm")
+    assert np.all(np.abs(trace.h[rest]) < 3e-3)  # resting on the bound when it starts
+    behind = (trace.bound - trace.value)[moving].max(axis=0)
+    print(f"behind the moving bound: {1e3 * behind.round(5)} mm")
+    np.testing.assert_allclose(trace.bound[-1], 0.09, atol=1e-9)  # the ramp was played
+    assert np.all(behind < 1e-3)

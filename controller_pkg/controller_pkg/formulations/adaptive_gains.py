@@ -1,4 +1,4 @@
-"""Adaptive gains (Djeha, Tanguy, Kheddar 2020, eqs. 22-30)."""
+"""Adaptive gains (Djeha, Tanguy, Kheddar 2020, eqs. 22-30), with moving bounds and a budget."""
 
 from collections.abc import Mapping
 
@@ -17,12 +17,13 @@ from controller_pkg.formulations.formulation import (
 
 def activation_gains(
     h0: np.ndarray, hd0: np.ndarray, h_d: float, xi: float, rate_min: float,
+    rate_max: float = np.inf,
 ) -> tuple[np.ndarray, np.ndarray]:
     r"""Gains (Kp, Kv) latched at activation from the state (h0, hd0), eq. 27.
 
     The slope of the fast eigenvector is set to the activation state's slope,
 
-    .. math:: \lambda_2 = \min(\dot h_0 / h_0, -r_{min}), \quad
+    .. math:: \lambda_2 = \mathrm{clip}(\dot h_0 / h_0,\ -r_{max},\ -r_{min}), \quad
         K_v = \frac{-2 \lambda_2}{1 + \sqrt{1 - \xi^{-2}}}, \quad K_p = (K_v / 2\xi)^2
 
     which is exactly eq. 27 whenever the approach is faster than ``rate_min`` (hd0/h0 <=
@@ -31,11 +32,22 @@ def activation_gains(
     hd0/h0 >= lambda_2, and with lambda_2 = -rate_min it still holds, so the ODE solution from
     the activation state stays >= 0 (for hd0 >= 0: y(t) >= h0 exp(lambda_2 t) > 0).
 
-    When the bound is already violated (h0 <= 0, e.g. a bound moved past the state, the paper's
-    Fig. 6), the slope is meaningless; the gains are those of an activation at the margin with
-    the same approach speed, lambda_2 = -max(max(-hd0, 0) / h_d, rate_min): never larger than
-    any regular activation at that speed would give, so the row asks for a moderate (feasible)
-    acceleration and drives h back towards 0 from below.
+    ``rate_max`` (1/dt in the controller) is the sampling limit: a pole faster than the control
+    rate is not realisable by a sampled loop (the velocity damper's Kv = 1/dt sits at the same
+    limit). Where h0 is within one ``1/rate_max`` of travel of the bound (|h0| <= |hd0| /
+    rate_max: e.g. a state resting on a bound that starts to move into it), the state is on the
+    bound and lambda_2 = -rate_max.
+
+    When the bound is violated beyond that (h0 < -|hd0| / rate_max, e.g. a bound moved past
+    the state, the paper's Fig. 6), the slope is meaningless; the gains are those of an
+    activation at the margin with the same approach speed, lambda_2 = -max(max(-hd0, 0) / h_d,
+    rate_min): never larger than any regular activation at that speed would give, so the row
+    asks for a moderate (feasible) acceleration and drives h back towards 0 from below.
+
+    At the gains of eq. 27 the state lies on the fast eigenvector, h(t) = h0 exp(lambda_2 t),
+    so the deceleration the row asks for is largest at activation and equals
+    :math:`\lambda_2^2 h_0 = \dot h_0^2 / h_0`, twice the least constant deceleration that
+    stops within h0 (see :class:`AdaptiveGains`'s ``a_max`` for how that is kept achievable).
 
     Args:
         h0: h at activation, shape (k,).
@@ -43,33 +55,74 @@ def activation_gains(
         h_d: activation margin in the geometry's unit, > 0.
         xi: damping coefficient, >= 1.
         rate_min: smallest |lambda_2| in [1/s], > 0.
+        rate_max: largest |lambda_2| in [1/s], >= rate_min (default: no limit).
 
     Returns:
         (Kp in [1/s^2], Kv in [1/s]), each of shape (k,).
     """
     h0 = np.asarray(h0, dtype=float)
     hd0 = np.asarray(hd0, dtype=float)
-    positive = h0 > 0.0
-    slope = np.where(positive, hd0 / np.where(positive, h0, 1.0), 0.0)
+    reach = np.abs(hd0) / rate_max  # travel within one sampling pole: "on the bound"
+    regular = h0 > -reach
+    h_eff = np.maximum(h0, reach)
+    slope = np.where(regular, hd0 / np.where(regular & (h_eff > 0.0), h_eff, 1.0), 0.0)
     lam2 = np.where(
-        positive,
+        regular,
         np.minimum(slope, -rate_min),
         -np.maximum(np.maximum(-hd0, 0.0) / h_d, rate_min),
     )
+    lam2 = np.maximum(lam2, -rate_max)
     kv = -2.0 * lam2 / (1.0 + np.sqrt(1.0 - xi**-2))
     kp = (kv / (2.0 * xi)) ** 2
     return kp, kv
 
 
+def bound_events(bound: np.ndarray, rate: np.ndarray, last_bound: np.ndarray,
+                 last_rate: np.ndarray, dt: float) -> np.ndarray:
+    """Rows whose bound changed its motion since the last cycle: a step, or a new rate.
+
+    A ramp started, stopped or changed speed (``rate`` differs), or the bound jumped by more
+    than its ramp explains (a step command, rate 0), shape (m,) bool.
+    """
+    expected = last_bound + last_rate * dt
+    slack = 1e-9 * (1.0 + np.abs(bound)) + np.abs(last_rate) * dt  # a ramp's clamped last step
+    return (rate != last_rate) | (np.abs(bound - expected) > slack)
+
+
 class AdaptiveGains(Formulation):
     r"""The paper's formulation: a 2nd-order ODI with gains adapted at activation.
 
-    A POSITION row activates when ``h <= h_d``; its gains (Kp, Kv) are computed once then by
-    :func:`activation_gains` (eq. 27) and kept until the row deactivates (``h > h_d``). While
-    active, the nonlinear gains of eqs. 28-29 apply:
+    A POSITION row activates when ``h <= h_d``; its gains (Kp, Kv) are computed then by
+    :func:`activation_gains` (eq. 27) and kept while the row stays active. While active, the
+    nonlinear gains of eqs. 28-29 apply (depth clipped at 0 above the margin):
 
     .. math:: J \dot v \geq -K_v [1 + \varphi_v (h_d - h)]\, \dot h
         - K_p [1 + \varphi_p (h_d - h)]\, h - \text{drift}
+
+    **Moving bounds.** With h = value - delta(t), hd carries -delta-dot and the drift
+    -delta-ddot (the geometry's rows): the ODI :math:`\ddot h + K_v \dot h + K_p h \geq 0` is
+    the paper's on the moving bound, with the bound's motion fed forward. A bound event (a
+    ramp that starts, stops or changes rate, or a step: :func:`bound_events`) changes hd (or h)
+    at once, so the state no longer lies where the gains were latched: the activation state of
+    eq. 27 is the state right after the event, and the gains are re-latched from it. A state
+    resting on a bound that starts moving into it at rate r has h0 ~ 0, hd0 = -r: the slope is
+    at the sampling limit (lambda_2 = -1/dt) and the row follows the bound within about
+    r dt; when the ramp stops, hd0 = +r and the gains relax back to rate_min's. A bound that
+    steps past the state (h0 < 0) gets the violated-start gains (Fig. 6).
+
+    **Deceleration budget (compatibility at activation).** At its gains the row asks for a
+    deceleration hd0^2 / h0 at activation (decreasing after it, :func:`activation_gains`); at
+    a fixed margin h_d a fast approach asks for more than the robot can give, the QP then
+    trades the row against its torque limits and other rows, and the joint is stopped hard.
+    No choice of gains at h0 = h_d does better (for lambda_2 < hd0/h0 the deceleration at
+    activation, (2 r |hd0| - r^2 (1 - s) h0) / (1 + s) with r = -lambda_2 and s = sqrt(1 -
+    xi^-2), is at least hd0^2 / h0 until r > r0 (1 + s) / (1 - s); for lambda_2 > hd0/h0 the
+    ODE solution crosses 0). So the row activates earlier instead: when
+    :math:`\dot h^2 \geq a_{max} h` (approaching, h > h_d), the first cycle at which waiting
+    longer would ask for more than ``a_max``; eq. 27 at that state asks for exactly a_max,
+    with a gentler slope |lambda_2| = a_max / |hd0|. Such a row stays active while h <= its
+    activation height. Choose a_max below what the row can achieve with the torque limits,
+    after gravity and the other rows (default: no budget, the paper's behaviour).
 
     VELOCITY rows use eq. 23 with this formulation's gamma, always active:
     :math:`J \dot v \geq -\gamma h - \text{drift}`.
@@ -84,6 +137,7 @@ class AdaptiveGains(Formulation):
             It sets how fast a row activated at rest converges to its bound (slowest pole
             about 0.29 rate_min for xi = 1.2): 5 1/s reaches a bound 0.1 rad away in about
             2 s in closed loop on JVRC-1, where 1 1/s left it halfway after 3 s.
+        a_max: deceleration budget of a row at activation in [unit/s^2], > 0 (inf: none).
     """
 
     formulation_name = "adaptive_gains"
@@ -91,14 +145,16 @@ class AdaptiveGains(Formulation):
     def __init__(
         self, h_d: float, *, xi: float = 1.2, phi_p: float | None = None,
         phi_v: float | None = None, gamma: float = 10.0, rate_min: float = 5.0,
+        a_max: float = np.inf,
     ):
         for field, value, ok, rng in (
-            ("h_d", h_d, h_d > 0.0, "> 0"),
-            ("xi", xi, xi >= 1.0, ">= 1"),
-            ("gamma", gamma, gamma > 0.0, "> 0 [1/s]"),
-            ("rate_min", rate_min, rate_min > 0.0, "> 0 [1/s]"),
+            ("h_d", h_d, np.isfinite(h_d) and h_d > 0.0, "> 0"),
+            ("xi", xi, np.isfinite(xi) and xi >= 1.0, ">= 1"),
+            ("gamma", gamma, np.isfinite(gamma) and gamma > 0.0, "> 0 [1/s]"),
+            ("rate_min", rate_min, np.isfinite(rate_min) and rate_min > 0.0, "> 0 [1/s]"),
+            ("a_max", a_max, a_max > 0.0, "> 0 [unit/s^2] (inf: no budget)"),
         ):
-            if not (np.isfinite(value) and ok):
+            if not ok:
                 raise ConstraintDefinitionError(f"adaptive_gains.{field}", f"must be {rng}, "
                                                 f"got {value}")
         phi_p = 0.5 / h_d if phi_p is None else phi_p
@@ -109,13 +165,13 @@ class AdaptiveGains(Formulation):
                     f"adaptive_gains.{field}", f"must be >= 0 [1/unit], got {value}"
                 )
         self.h_d, self.xi, self.phi_p, self.phi_v = float(h_d), float(xi), phi_p, phi_v
-        self.gamma, self.rate_min = float(gamma), float(rate_min)
+        self.gamma, self.rate_min, self.a_max = float(gamma), float(rate_min), float(a_max)
         self.reset()
 
     @classmethod
     def from_config(cls, cfg: Mapping, name: str = "adaptive_gains") -> "AdaptiveGains":
-        """Build from ``{h_d, xi?: 1.2, phi_p?, phi_v?, gamma?: 10, rate_min?: 5}``."""
-        check_keys(cfg, ("h_d", "xi", "phi_p", "phi_v", "gamma", "rate_min"), name)
+        """Build from ``{h_d, xi?: 1.2, phi_p?, phi_v?, gamma?: 10, rate_min?: 5, a_max?}``."""
+        check_keys(cfg, ("h_d", "xi", "phi_p", "phi_v", "gamma", "rate_min", "a_max"), name)
         h_d = get_float(cfg, "h_d", name, low=0.0, low_open=True)
         return cls(
             h_d,
@@ -124,13 +180,18 @@ class AdaptiveGains(Formulation):
             phi_v=get_float(cfg, "phi_v", name, None, low=0.0),
             gamma=get_float(cfg, "gamma", name, 10.0, low=0.0, low_open=True),
             rate_min=get_float(cfg, "rate_min", name, 5.0, low=0.0, low_open=True),
+            a_max=get_float(cfg, "a_max", name, np.inf, low=0.0, low_open=True),
         )
 
     def reset(self) -> None:
         """Deactivate every row (gains are recomputed at the next activation)."""
-        self._active = np.zeros(0, dtype=bool)
-        self._kp0 = np.zeros(0)
-        self._kv0 = np.zeros(0)
+        self._resize(0)
+
+    def _resize(self, m: int) -> None:
+        self._active = np.zeros(m, dtype=bool)
+        self._kp0, self._kv0 = np.zeros(m), np.zeros(m)
+        self._h_on = np.full(m, self.h_d)  # height below which an active row stays active
+        self._bound, self._bound_rate = None, None
 
     @property
     def gains(self) -> tuple[np.ndarray, np.ndarray]:
@@ -138,31 +199,38 @@ class AdaptiveGains(Formulation):
         return self._kp0.copy(), self._kv0.copy()
 
     def rows(self, c: ConstraintRows, dt: float) -> FormulationRows:
-        """QP rows for ``c``; ``dt`` is the control period in [s] (unused: gains are adapted)."""
+        """QP rows for ``c``; ``dt`` is the control period in [s] (the sampling limit)."""
         if c.kind is ConstraintKind.VELOCITY:
             return velocity_rows(c, self.gamma)
         m = c.h.size
         if self._active.size != m:
-            self._active = np.zeros(m, dtype=bool)
-            self._kp0, self._kv0 = np.zeros(m), np.zeros(m)
+            self._resize(m)
         h, hd = c.h, c.hd
-        inside = h <= self.h_d
+        moved = (np.zeros(m, dtype=bool) if self._bound is None else
+                 bound_events(c.bound, c.bound_rate, self._bound, self._bound_rate, dt))
+        self._bound, self._bound_rate = c.bound.copy(), c.bound_rate.copy()
+        inside = (h <= self.h_d) | (self._active & (h <= self._h_on))
+        if np.isfinite(self.a_max):
+            inside |= (hd < 0.0) & (hd * hd >= self.a_max * h)
         if not inside.any():  # the usual case far from the bounds: nothing to compute
             if self._active.any():
                 self._kp0[:], self._kv0[:] = 0.0, 0.0
+                self._h_on[:] = self.h_d
             self._active = inside
             return idle_rows(m)
-        new = inside & ~self._active
+        new = inside & (~self._active | moved)
         if new.any():
             self._kp0[new], self._kv0[new] = activation_gains(
-                h[new], hd[new], self.h_d, self.xi, self.rate_min
+                h[new], hd[new], self.h_d, self.xi, self.rate_min, 1.0 / dt
             )
+            self._h_on[new] = np.maximum(h[new], self.h_d)
         outside = ~inside
         if outside.any():
             self._kp0[outside] = 0.0
             self._kv0[outside] = 0.0
+            self._h_on[outside] = self.h_d
         self._active = inside
-        depth = self.h_d - h
+        depth = np.maximum(self.h_d - h, 0.0)
         kp = self._kp0 * (1.0 + self.phi_p * depth)
         kv = self._kv0 * (1.0 + self.phi_v * depth)
         lower = -kv * hd - kp * h - c.drift
