@@ -7,10 +7,12 @@ printed so the log shows what was measured.
 
 import numpy as np
 import pytest
+import yaml
+from scipy.signal import butter, filtfilt
 
 from controller_pkg.analysis.run_analysis import analyze_run
 from controller_pkg.ros.scenario_runner import STATE0_TIME, run_in_process
-from controller_pkg.scenario import load_scenario
+from controller_pkg.scenario import load_scenario, parse_scenario
 
 SCENARIOS = "scenarios"
 RUNS = {}
@@ -95,7 +97,7 @@ def test_ivc_velocity_bound_holds_with_gamma_10(tmp_path_factory):
 
 @pytest.mark.parametrize("name", ["iva_collision", "iva_variable_bound",
                                   "ivb_com_joint_limits", "ivc_relative_velocity",
-                                  "bound_moving_into_state"])
+                                  "bound_moving_into_state", "joint_limit_fast_approach"])
 def test_scenario_files_are_valid(name):
     s = load_scenario(f"{SCENARIOS}/{name}.yaml")
     assert s.duration > 0 and s.timeline
@@ -142,3 +144,45 @@ def test_a_bound_moving_into_the_state_is_followed_within_1mm(tmp_path_factory):
     print(f"behind the moving bound: {1e3 * behind.round(5)} mm")
     np.testing.assert_allclose(trace.bound[-1], 0.09, atol=1e-9)  # the ramp was played
     assert np.all(behind < 1e-3)
+
+
+def high_frequency_rms(trace, row: int) -> float:
+    """RMS of true hdd minus its zero-phase 3 Hz low-pass, over h <= h_d (ground truth)."""
+    fs = 1.0 / np.median(np.diff(trace.t))
+    b, a = butter(2, 3.0 / (0.5 * fs))
+    hdd = trace.hdd[:, row]
+    hf = hdd - filtfilt(b, a, hdd)
+    inside = trace.h[:, row] <= trace.h_d
+    return float(np.sqrt(np.mean(hf[inside] ** 2)))
+
+
+def test_a_fast_joint_limit_approach_with_a_budget_does_not_chatter(tmp_path_factory):
+    """Issue 11 item 2: elbows driven past their limit under posture kp 40 (1.8 rad/s at h_d).
+
+    With the paper's rule the row activates at h_d = 0.1 rad and asks hd0^2 / h_d = 33 rad/s^2
+    at once: the joint is stopped hard (behind its soft position servo), and the stiff gains
+    stay latched at the bound. With a_max = 15 rad/s^2 it activates earlier, where hd^2 / h
+    reaches a_max, with softer gains. Measured (lockstep): high-frequency RMS hdd
+    2.07 -> 0.14 rad/s^2 on the elbows (x0.07; viability 1.86, damper 8.45), violation 0.01
+    mrad -> 0 (h >= 0.09 mrad).
+    """
+    raw = yaml.safe_load(open(f"{SCENARIOS}/joint_limit_fast_approach.yaml"))
+    budget = run(tmp_path_factory, "joint_limit_fast_approach", "adaptive_gains")
+    del raw["formulations"]["adaptive_gains"]["a_max"]
+    out = tmp_path_factory.mktemp("joint_limit_fast_approach_paper")
+    run_in_process(parse_scenario(raw, "adaptive_gains"), out)
+    paper = analyze_run(out)
+    traces = [next(t for t in a.traces if t.name == "arm_limits") for a in (budget, paper)]
+    assert budget.metrics.qp_failures == 0
+    for row in ("R_ELBOW_P:upper", "L_ELBOW_P:upper"):
+        k = traces[0].row_names.index(row)
+        hf_budget, hf_paper = (high_frequency_rms(t, k) for t in traces)
+        speed = -traces[1].hd[:, k][traces[1].h[:, k] <= 0.1].min()
+        print(f"{row}: approach {speed:.2f} rad/s; HF RMS hdd budget {hf_budget:.3f}, paper "
+              f"{hf_paper:.3f} rad/s^2 (ratio {hf_budget / hf_paper:.3f}); min h budget "
+              f"{1e3 * traces[0].h[:, k].min():.3f}, paper {1e3 * traces[1].h[:, k].min():.3f}"
+              " mrad")
+        assert speed > 1.5  # a fast approach, as designed
+        assert traces[0].h[:, k].min() > -1e-4  # no violation (encoder noise level)
+        assert traces[0].h[-1, k] < 0.01  # it still reaches the limit
+        assert hf_budget < 0.3 * hf_paper
