@@ -12,7 +12,7 @@ qp_controller:
     tasks:
       posture: {type: posture, kp: 10.0}
       com: {type: com, kp: 10.0, weight: 100.0}
-      right_hand: {type: frame_position, frame: r_wrist, kp: 50.0, weight: 100.0}
+      right_hand: {type: frame_position, frame: r_wrist, kp: 50.0, weight: 100.0, max_error: 0.05}
     constraints:
       joint_limits:
         type: joint_position

@@ -30,7 +30,8 @@ Schema (every key optional unless marked; ranges are checked, errors name the pa
       posture: {type: posture, kp: 10.0, kd: null, weight: 1.0,
                 joint_weights: {"*_KNEE": 30.0}, target: {L_KNEE: 0.7}}
       right_hand: {type: frame_position, frame: r_wrist, kp: 50.0, weight: 100.0,
-                   target: [0.3, -0.3, 0.9]}       # target null: hold the current one
+                   target: [0.3, -0.3, 0.9],       # target null: hold the current one
+                   max_error: 0.05}                # PD error saturated at this norm, > 0
       head: {type: frame_orientation, frame: NECK_P_S, target: [0, 0, 0, 1]}
       com: {type: com, axes: [0, 1], kp: 10.0, target: null}
     constraints:                    # name -> geometry fields + formulation
@@ -38,8 +39,8 @@ Schema (every key optional unless marked; ranges are checked, errors name the pa
                       formulation: {type: adaptive_gains, h_d: 0.1},
                       priority: 1}          # when relaxed: 1 first; default by geometry
                                             # (joint limits 1, balance 2, others 3)
-    balance:                        # CoM in the feet's support polygon (off by default: it
-      enabled: false                # does not yet keep a far hand target from toppling)
+    balance:                        # CoM in the feet's support polygon (on by default)
+      enabled: true
       margin: 0.02                  # inward [m], >= 0
       priority: 2                   # when the QP is relaxed, >= 1
       formulation: {type: adaptive_gains, h_d: 0.03}
@@ -146,7 +147,7 @@ def build_tasks(robot: RobotModel, cfg: Mapping):
         where = f"tasks.{name}"
         tcfg = _section(tcfg, "", where, None)
         kind = _choice(tcfg, "type", where, tuple(TASK_TYPES), None)
-        common = ("type", "kp", "kd", "weight", "target")
+        common = ("type", "kp", "kd", "weight", "target", "max_error")
         kw = {}
         for key in ("kp", "kd", "weight"):
             if tcfg.get(key) is not None:
@@ -169,6 +170,8 @@ def build_tasks(robot: RobotModel, cfg: Mapping):
             _section(tcfg, "", where, (*common, "axes"))
             task = TASK_TYPES[kind](name, robot, target=tcfg.get("target"),
                                     axes=tcfg.get("axes", (0, 1, 2)), **kw)
+        if tcfg.get("max_error") is not None:
+            task.set_max_error(_number(tcfg, "max_error", where, None, low=0.0, low_open=True))
         tasks.append(task)
     return tasks
 
@@ -223,7 +226,7 @@ def _priority(value, where: str) -> int | None:
 def build_balance(robot: RobotModel, cfg: Mapping, contacts) -> list[ConstraintPair]:
     """The default balance constraint (``balance``): CoM in the support polygon of the feet."""
     bcfg = _section(cfg, "balance", "", ("enabled", "margin", "formulation", "priority"))
-    enabled = bcfg.get("enabled", False)
+    enabled = bcfg.get("enabled", True)
     if not isinstance(enabled, bool):
         raise ConfigurationError("balance.enabled", f"must be true or false, got {enabled!r}")
     if not enabled or not contacts:

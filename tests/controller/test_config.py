@@ -20,7 +20,8 @@ def test_full_config_builds(robot):
         "contacts": {"lf": {"frame": "L_ANKLE_P_S", "mu": 0.5}, "rf": {"frame": "R_ANKLE_P_S"}},
         "tasks": {
             "posture": {"type": "posture", "kp": 5.0, "joint_weights": {"*_KNEE": 30.0}},
-            "hand": {"type": "frame_position", "frame": "r_wrist", "target": [0.3, -0.3, 0.1]},
+            "hand": {"type": "frame_position", "frame": "r_wrist", "target": [0.3, -0.3, 0.1],
+                     "max_error": 0.05},
             "head": {"type": "frame_orientation", "frame": "NECK_P_S", "target": [0, 0, 0, 1]},
             "com": {"type": "com", "axes": [0, 1]},
         },
@@ -31,6 +32,11 @@ def test_full_config_builds(robot):
     assert [t.name for t in ctl.builder.tasks] == ["posture", "hand", "head", "com"]
     assert ctl.builder.contacts[0].mu == 0.5
     assert ctl.estimator.yaw_source == "imu"
+    assert ctl.builder.tasks[1].max_error == 0.05 and ctl.builder.tasks[0].max_error is None
+    # balance is on by default: the support-polygon constraint is there, unless disabled
+    assert [p.name for p in ctl.builder.constraints] == ["shoulder", "balance"]
+    off = build_controller({"balance": {"enabled": False}}, robot)
+    assert "balance" not in [p.name for p in off.builder.constraints]
 
 
 @pytest.mark.parametrize(("cfg", "parameter"), [
@@ -46,6 +52,7 @@ def test_full_config_builds(robot):
     ({"tasks": {"t": {"type": "dance"}}}, "tasks.t.type"),
     ({"tasks": {"t": {"type": "frame_position", "frame": "r_wrist", "kp": -2}}}, "tasks.t.kp"),
     ({"tasks": {"t": {"type": "frame_position"}}}, "tasks.t.frame"),
+    ({"tasks": {"t": {"type": "com", "max_error": 0.0}}}, "tasks.t.max_error"),
     ({"tasks": {"t": {"type": "posture", "colour": 1}}}, "tasks.t.colour"),
     ({"constraints": {"c": {"type": "joint_position", "joints": ["L_KNEE"],
                             "formulation": {"type": "magic"}}}}, "constraints.c.formulation.type"),

@@ -83,6 +83,24 @@ def test_pd_law_and_targets(robot):
     np.testing.assert_allclose(terms.weight, 3.0)
 
 
+def test_max_error_saturates_the_pull_of_a_far_target(robot):
+    task = FramePositionTask("p", robot, "r_wrist", kp=50.0)
+    kin = make_kinematics(robot, robot.q_reference, np.zeros(robot.nv))
+    task.reset(robot, kin)
+    task.set_max_error(0.05)
+    here = task.target.copy()
+    task.set_target(here + [0.03, 0.0, 0.04])  # |e| = 0.05: at the saturation, unchanged
+    np.testing.assert_allclose(task.terms(robot, kin).desired, [1.5, 0.0, 2.0], atol=1e-9)
+    task.set_target(here + [0.6, 0.0, 0.8])  # 1 m away: pulled as from 5 cm, same direction
+    terms = task.terms(robot, kin)
+    np.testing.assert_allclose(terms.desired, [1.5, 0.0, 2.0], atol=1e-9)
+    np.testing.assert_allclose(terms.error, [-0.6, 0.0, -0.8], atol=1e-9)  # the true error
+    task.set_max_error(None)
+    np.testing.assert_allclose(task.terms(robot, kin).desired, [30.0, 0.0, 40.0], atol=1e-9)
+    with pytest.raises(TaskDefinitionError):
+        task.set_max_error(0.0)
+
+
 def test_orientation_error_is_the_rotation_vector(robot):
     kin = make_kinematics(robot, robot.q_reference, np.zeros(robot.nv))
     task = FrameOrientationTask("o", robot, "r_wrist")

@@ -291,12 +291,14 @@ def test_meeting_bound_rows_keep_cycles_short(ros_context, executor):
     assert worst < 2000.0
 
 
-@pytest.mark.xfail(strict=True, reason="open: a hand target 1.2 m away still topples the "
-                   "robot, with or without the support-polygon constraint (QP max-iter and "
-                   "infeasible cycles, then a fall); needs the always-solvable relaxation of "
-                   "issue 11 and the cause found")
 def test_hand_target_far_away_keeps_the_robot_up(ros_context, executor):
-    loop, wire = start(ros_context, executor, controller_params={"balance": {"enabled": True}})
+    """The default controller (right_hand.max_error 0.05 m, balance on): it leans, stays up.
+
+    Measured: tilt 8.2 deg, drop 0.1 mm, the same with balance off (the CoM stays inside).
+    Without the error saturation the hand is pulled at P |e| = 50 m/s^2 and the robot falls,
+    balance on or off (drop 1.7 m).
+    """
+    loop, wire = start(ros_context, executor)
     pub = matched_publisher(loop, executor, PointStamped, "/controller/targets/right_hand")
     msg = PointStamped()
     msg.header.frame_id = "world"

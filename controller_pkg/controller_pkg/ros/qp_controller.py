@@ -60,7 +60,8 @@ from controller_pkg.visualization import ConstraintMarkers
 DEFAULT_TASKS = {
     "posture": {"type": "posture", "kp": 10.0, "weight": 1.0},
     "com": {"type": "com", "kp": 10.0, "weight": 100.0},
-    "right_hand": {"type": "frame_position", "frame": "r_wrist", "kp": 50.0, "weight": 100.0},
+    "right_hand": {"type": "frame_position", "frame": "r_wrist", "kp": 50.0, "weight": 100.0,
+                   "max_error": 0.05},
 }
 
 #: The node's own parameters (the controller configuration is under CONFIG_PREFIXES).

@@ -60,6 +60,12 @@ def checked_point(target, parameter: str) -> np.ndarray:
 class Task(ABC):
     r"""A task: error e of a quantity, its Jacobian J and drift, a PD law u = -P e - D ed.
 
+    With ``max_error`` set (:meth:`set_max_error`), the error in the PD law is saturated to
+    that norm, direction kept: a set-point far away (a hand target 1 m off) then pulls with
+    P max_error at most instead of P |e|, 50 m/s^2 for a hand at P 50, which the robot's
+    servos cannot follow and its feet cannot hold (JVRC-1 falls, with the balance constraint
+    on or not). Close to the target (|e| <= max_error) the law is unchanged.
+
     Args:
         name: task name (unique in a controller).
         dim: number of rows m.
@@ -77,6 +83,7 @@ class Task(ABC):
         self.dim = dim
         self.set_gains(kp, kd)
         self.weight = _per_row(weight, dim, f"{name}.weight")
+        self.max_error = None
 
     def set_gains(self, kp, kd=None) -> None:
         """Change P (and D; default critical damping ``2 sqrt(P)``)."""
@@ -90,10 +97,22 @@ class Task(ABC):
         """Change the cost weight (scalar or per row, >= 0)."""
         self.weight = _per_row(weight, self.dim, f"{self.name}.weight")
 
+    def set_max_error(self, max_error: float | None) -> None:
+        """Saturate the error of the PD law at this norm in the task's unit (None: never)."""
+        if max_error is not None and not (np.isfinite(max_error) and max_error > 0.0):
+            raise TaskDefinitionError(f"{self.name}.max_error",
+                                      f"must be > 0 (or null), got {max_error}")
+        self.max_error = None if max_error is None else float(max_error)
+
     def terms(self, robot: RobotModel, kin: KinematicsState) -> TaskTerms:
         """The cost term of the task at the state held by ``kin``."""
         J, drift, e, ed = self.evaluate(robot, kin)
-        u = -self.kp * e - self.kd * ed
+        pulled = e
+        if self.max_error is not None:
+            norm = float(np.linalg.norm(e))
+            if norm > self.max_error:
+                pulled = e * (self.max_error / norm)
+        u = -self.kp * pulled - self.kd * ed
         return TaskTerms(J, drift, u, self.weight, e, ed, self.selection)
 
     @abstractmethod
