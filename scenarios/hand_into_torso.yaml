@@ -3,14 +3,13 @@ description: >
   Issue 11 item 4: a frame target drives the right hand into the torso, a distance constraint
   (torso WAIST_R_S, hand R_WRIST_Y_S, delta_min 5 cm) keeps it out. Expected: the hand stops at
   delta_min and the robot stays up with every formulation.
-duration: 6.0
+duration: 5.0
 formulation: adaptive_gains
 formulations:
   adaptive_gains: {type: adaptive_gains, h_d: 0.04, xi: 1.2, phi_p: 12.5, phi_v: 12.5}
   velocity_damper: {type: velocity_damper, h_d: 0.04, alpha: 5.0}
   viability: {type: viability, h_d: 0.04}
 controller:
-  balance: {enabled: true}
   tasks:
     posture: {type: posture, kp: 10.0}
     com: {type: com, kp: 10.0, weight: 100.0}
