@@ -13,11 +13,7 @@ formulations:
   # with lower gains. With h_d 2 cm (phi 25, rate_min 5) the deceleration demanded at the bound
   # excites the (lightly damped) ankle-flex mode: ~9 mm true overshoots and a sustained 1.2 Hz
   # CoM oscillation at the bound (std 7.8 mm).
-  # a_max 1 m/s^2 (about g x 5 cm / 0.75 m, the CoM deceleration the feet allow under the
-  # linear inverted pendulum): when the arm swing pushes the CoM faster than the gains latched
-  # at rest can stop, the gains are re-latched within that budget (10.9 -> 4.2 mm overshoot;
-  # uncapped re-latched gains excite the ankle-flex mode and the robot falls).
-  adaptive_gains: {type: adaptive_gains, h_d: 0.05, xi: 1.2, phi_p: 10.0, phi_v: 10.0, rate_min: 2.0, a_max: 1.0}
+  adaptive_gains: {type: adaptive_gains, h_d: 0.05, xi: 1.2, phi_p: 10.0, phi_v: 10.0, rate_min: 2.0}
   velocity_damper: {type: velocity_damper, h_d: 0.05, alpha: 5.0}
   viability: {type: viability, h_d: 0.05}
 sim:

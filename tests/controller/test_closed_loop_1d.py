@@ -107,8 +107,8 @@ def test_adaptive_gains_follow_a_bound_moving_into_the_state(seed):
     hd = -0.1), at the sampling limit, so the joint is pushed along with the bound. Measured
     (seeds 0-1): adaptive stays 0.1-0.15 mrad inside (with the gains latched at rest, as
     before bound events re-latched: 4.1 mrad behind), damper 0.3-0.5 mrad inside; RMS true qdd
-    after the ramp ends 0.13-0.34 rad/s^2 (adaptive, gains relaxed at the ramp's end) against
-    2.3-2.6 (damper).
+    after the ramp ends 0.13 rad/s^2 (adaptive, gains relaxed at the ramp's end) against 2.3-2.6
+    (damper).
     """
     events = [(RAMP_AT, RAMP_TO, RAMP_RATE)]
     ramp_end = RAMP_AT + 0.03 / RAMP_RATE
@@ -127,5 +127,5 @@ def test_adaptive_gains_follow_a_bound_moving_into_the_state(seed):
     lag_a, rms_a, form = results["adaptive"]
     assert lag_a < 1e-3  # tracked within 1 mm (rad) while it moves
     assert np.all(b[-1] - q[-500:] > -3 * NOISE)  # and held once it stopped
-    assert form.gains[1][0] < 50.0  # relaxed at the ramp's end (1/dt-limited Kv: 258 1/s)
+    assert form.gains[1][0] < 20.0  # relaxed at the ramp's end (1/dt-limited Kv: 258 1/s)
     assert rms_a < 0.5 * results["damper"][1]

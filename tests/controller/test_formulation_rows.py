@@ -91,25 +91,16 @@ def test_adaptive_rows_latch_and_reset():
     kp0, kv0 = form.gains
     exp_kp, exp_kv = activation_gains(np.array([0.04]), np.array([-0.2]), 0.04, 1.2, 1.0)
     assert kv0[1] == pytest.approx(exp_kv[0]) and kp0[0] == 0.0
-    # deeper, within the latched gains' viable set: gains are not recomputed, only the
-    # nonlinear factors grow (eqs. 28-29)
-    out = form.rows(rows([0.05, 0.02], [-0.3, -0.1], drift=0.7), DT)
+    # deeper and faster: gains are not recomputed, only the nonlinear factors grow (eqs. 28-29)
+    out = form.rows(rows([0.05, 0.02], [-0.3, -0.5], drift=0.7), DT)
     assert out.kp[1] == pytest.approx(kp0[1] * (1 + 10.0 * 0.02))
     assert out.kv[1] == pytest.approx(kv0[1] * (1 + 5.0 * 0.02))
-    assert out.lower[1] == pytest.approx(-out.kv[1] * -0.1 - out.kp[1] * 0.02 - 0.7)
-    # faster than they can stop (the ODE would end 0.03 below 0 > 10% h_d): re-latched
-    form.rows(rows([0.05, 0.02], [-0.3, -0.2]), DT)
-    assert form.gains[1][1] == pytest.approx(activation_gains(
-        np.array([0.02]), np.array([-0.2]), 0.04, 1.2, 1.0)[1][0])
+    assert out.lower[1] == pytest.approx(-out.kv[1] * -0.5 - out.kp[1] * 0.02 - 0.7)
     form.rows(rows([0.05, 0.045], [0.0, 0.1]), DT)  # leaves the margin: reset
     assert form.gains[1][1] == 0.0
     form.rows(rows([0.05, 0.03], [0.0, -0.6]), DT)
     assert form.gains[1][1] == pytest.approx(activation_gains(
         np.array([0.03]), np.array([-0.6]), 0.04, 1.2, 1.0)[1][0])
-    # a budget caps every latch: |lambda_2| <= a_max / |hd0|
-    capped = AdaptiveGains(0.04, a_max=6.0)  # eq. 27 alone: lambda_2 = -20
-    capped.rows(rows([0.03], [-0.6]), DT)
-    assert capped.gains[1][0] == pytest.approx(2 * (6.0 / 0.6) / (1 + np.sqrt(1 - 1.2**-2)))
     form.reset()
     assert form.gains[0].size == 0
 

@@ -17,7 +17,7 @@ from controller_pkg.formulations.formulation import (
 
 def activation_gains(
     h0: np.ndarray, hd0: np.ndarray, h_d: float, xi: float, rate_min: float,
-    rate_max: float = np.inf, a_max: float = np.inf,
+    rate_max: float = np.inf,
 ) -> tuple[np.ndarray, np.ndarray]:
     r"""Gains (Kp, Kv) latched at activation from the state (h0, hd0), eq. 27.
 
@@ -56,8 +56,6 @@ def activation_gains(
         xi: damping coefficient, >= 1.
         rate_min: smallest |lambda_2| in [1/s], > 0.
         rate_max: largest |lambda_2| in [1/s], >= rate_min (default: no limit).
-        a_max: deceleration budget in [unit/s^2]: |lambda_2| <= max(a_max / |hd0|, rate_min)
-            (default: none).
 
     Returns:
         (Kp in [1/s^2], Kv in [1/s]), each of shape (k,).
@@ -74,8 +72,6 @@ def activation_gains(
         -np.maximum(np.maximum(-hd0, 0.0) / h_d, rate_min),
     )
     lam2 = np.maximum(lam2, -rate_max)
-    # the budget: on the fast eigenvector the row asks lambda_2^2 h0 = |lambda_2| |hd0|
-    lam2 = np.maximum(lam2, -np.maximum(a_max / np.maximum(-hd0, 1e-12), rate_min))
     kv = -2.0 * lam2 / (1.0 + np.sqrt(1.0 - xi**-2))
     kp = (kv / (2.0 * xi)) ** 2
     return kp, kv
@@ -127,15 +123,6 @@ class AdaptiveGains(Formulation):
     with a gentler slope |lambda_2| = a_max / |hd0|. Such a row stays active while h <= its
     activation height. Choose a_max below what the row can achieve with the torque limits,
     after gravity and the other rows (default: no budget, the paper's behaviour).
-
-    **Outrun gains.** Gains latched at rest (rate_min) cannot stop a later, faster approach
-    (the IV-B arm swing pushing a resting CoM row): the paper's viability condition
-    hd/h >= lambda_2 then fails and the ODE solution from the current state ends below 0 by
-    up to |A| = (lambda_2 h - hd) / (lambda_1 - lambda_2) (its slow mode). When that exceeds
-    10% of h_d (above encoder-noise states at rest), the row is re-latched from the current
-    state, like an activation. Every latch obeys the budget: |lambda_2| <= a_max / |hd0|, so
-    the row asks for at most a_max (a re-latch at h ~ 0 would otherwise ask for the sampling
-    limit, and on JVRC-1 with compliant ankles such CoM gains make it fall).
 
     VELOCITY rows use eq. 23 with this formulation's gamma, always active:
     :math:`J \dot v \geq -\gamma h - \text{drift}`.
@@ -206,16 +193,6 @@ class AdaptiveGains(Formulation):
         self._h_on = np.full(m, self.h_d)  # height below which an active row stays active
         self._bound, self._bound_rate = None, None
 
-    def _outrun(self, h: np.ndarray, hd: np.ndarray) -> np.ndarray:
-        """Active rows whose state left the viable set of their latched gains by > 10% h_d."""
-        s = np.sqrt(1.0 - self.xi**-2)
-        lam2, lam1 = -0.5 * self._kv0 * (1.0 + s), -0.5 * self._kv0 * (1.0 - s)
-        # ODE from (h, hd): h(t) = A exp(lam1 t) + B exp(lam2 t); A < 0 when hd < lam2 h, and
-        # the solution then ends below 0 by up to |A|
-        gap = np.maximum(lam1 - lam2, 1e-9)
-        overshoot = (lam2 * h - hd) / gap
-        return self._active & (h > 0.0) & (overshoot > 0.1 * self.h_d)
-
     @property
     def gains(self) -> tuple[np.ndarray, np.ndarray]:
         """The latched activation gains (Kp, Kv) per row (0 where inactive)."""
@@ -241,10 +218,10 @@ class AdaptiveGains(Formulation):
                 self._h_on[:] = self.h_d
             self._active = inside
             return idle_rows(m)
-        new = inside & (~self._active | moved | self._outrun(h, hd))
+        new = inside & (~self._active | moved)
         if new.any():
             self._kp0[new], self._kv0[new] = activation_gains(
-                h[new], hd[new], self.h_d, self.xi, self.rate_min, 1.0 / dt, self.a_max
+                h[new], hd[new], self.h_d, self.xi, self.rate_min, 1.0 / dt
             )
             self._h_on[new] = np.maximum(h[new], self.h_d)
         outside = ~inside
