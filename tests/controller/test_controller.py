@@ -127,7 +127,8 @@ def test_constraint_states_and_times_are_reported(robot):
     ctl = build_controller(config(), robot)
     q = standing_q(robot)
     r = ctl.step(0.0, q[7:], imu(q, np.zeros(robot.nv)))
-    (c,) = r.constraints
+    assert [c.name for c in r.constraints] == ["left_shoulder", "balance"]  # balance: default
+    c = r.constraints[0]
     assert c.name == "left_shoulder" and c.formulation == "adaptive_gains"
     assert c.geometry and c.kind == "position"
     assert c.h.shape == c.hd.shape == c.kp.shape == c.active.shape == (4,)
