@@ -7,10 +7,12 @@ printed so the log shows what was measured.
 
 import numpy as np
 import pytest
+import yaml
+from scipy.signal import butter, filtfilt
 
 from controller_pkg.analysis.run_analysis import analyze_run
 from controller_pkg.ros.scenario_runner import STATE0_TIME, run_in_process
-from controller_pkg.scenario import load_scenario
+from controller_pkg.scenario import load_scenario, parse_scenario
 
 SCENARIOS = "scenarios"
 RUNS = {}
@@ -94,7 +96,9 @@ def test_ivc_velocity_bound_holds_with_gamma_10(tmp_path_factory):
 
 
 @pytest.mark.parametrize("name", ["iva_collision", "iva_variable_bound",
-                                  "ivb_com_joint_limits", "ivc_relative_velocity"])
+                                  "ivb_com_joint_limits", "ivc_relative_velocity",
+                                  "bound_moving_into_state", "joint_limit_fast_approach",
+                                  "hand_into_torso"])
 def test_scenario_files_are_valid(name):
     s = load_scenario(f"{SCENARIOS}/{name}.yaml")
     assert s.duration > 0 and s.timeline
@@ -120,5 +124,90 @@ def test_ivb_com_polygon_and_shoulder_limits_together(tmp_path_factory):
         assert r.max_violation <= 0.01
         assert r.velocity_at_bound is not None and r.velocity_at_bound < 0.01
     # CoM: the paper reports <= 2 mm brief overshoots on HRP-4; here the left-arm swing with
-    # ankle compliance gives about 10 mm (a known gap, see the scenario file): bound it.
+    # ankle compliance gives about 11 mm (issue 11 item 5). Measured: the controller's own
+    # estimate dips 7.7 mm out (the other 3.2 mm is the unmodelled ankle flex in the base
+    # estimate); the row's gains, latched at rest (rate_min 2), cannot stop the push the
+    # swing gives the resting CoM. Re-latching outrun gains within a budget of 1 m/s^2 gave
+    # 4.2 mm (the controller then believed h = +4.5 mm at the true minimum), but 0, 1 or 332 QP
+    # failures across variants, and uncapped it falls: not shipped. Bound it.
     assert max(r.max_violation for r in com) < 0.015
+
+
+def test_a_bound_moving_into_the_state_is_followed_within_1mm(tmp_path_factory):
+    """Issue 11 item 3: resting on delta_min, the bound moves 3 cm into the state at 0.1 m/s.
+
+    Measured (lockstep): adaptive 0 mm behind (0.2 mm ahead; 7.3 mm behind with the gains
+    latched at rest, before bound events re-latched), velocity damper 0.5 mm, viability 0.6 mm.
+    """
+    a = run(tmp_path_factory, "bound_moving_into_state", "adaptive_gains")
+    assert a.metrics.qp_failures == 0
+    trace = next(t for t in a.traces if t.name == "elbows")
+    t = trace.t - STATE0_TIME
+    rest, moving = np.searchsorted(t, 3.95), t >= 4.0
+    print(f"h at rest before the ramp: {1e3 * trace.h[rest].round(5)} mm")
+    assert np.all(np.abs(trace.h[rest]) < 3e-3)  # resting on the bound when it starts
+    behind = (trace.bound - trace.value)[moving].max(axis=0)
+    print(f"behind the moving bound: {1e3 * behind.round(5)} mm")
+    np.testing.assert_allclose(trace.bound[-1], 0.09, atol=1e-9)  # the ramp was played
+    assert np.all(behind < 1e-3)
+
+
+def high_frequency_rms(trace, row: int) -> float:
+    """RMS of true hdd minus its zero-phase 3 Hz low-pass, over h <= h_d (ground truth)."""
+    fs = 1.0 / np.median(np.diff(trace.t))
+    b, a = butter(2, 3.0 / (0.5 * fs))
+    hdd = trace.hdd[:, row]
+    hf = hdd - filtfilt(b, a, hdd)
+    inside = trace.h[:, row] <= trace.h_d
+    return float(np.sqrt(np.mean(hf[inside] ** 2)))
+
+
+def test_a_fast_joint_limit_approach_with_a_budget_does_not_chatter(tmp_path_factory):
+    """Issue 11 item 2: elbows driven past their limit under posture kp 40 (1.8 rad/s at h_d).
+
+    With the paper's rule the row activates at h_d = 0.1 rad and asks hd0^2 / h_d = 33 rad/s^2
+    at once: the joint is stopped hard (behind its soft position servo), and the stiff gains
+    stay latched at the bound. With a_max = 15 rad/s^2 it activates earlier, where hd^2 / h
+    reaches a_max, with softer gains. Measured (lockstep): high-frequency RMS hdd
+    2.07 -> 0.14 rad/s^2 on the elbows (x0.07; viability 1.86, damper 8.45), violation 0.01
+    mrad -> 0 (h >= 0.09 mrad).
+    """
+    raw = yaml.safe_load(open(f"{SCENARIOS}/joint_limit_fast_approach.yaml"))
+    budget = run(tmp_path_factory, "joint_limit_fast_approach", "adaptive_gains")
+    del raw["formulations"]["adaptive_gains"]["a_max"]
+    out = tmp_path_factory.mktemp("joint_limit_fast_approach_paper")
+    run_in_process(parse_scenario(raw, "adaptive_gains"), out)
+    paper = analyze_run(out)
+    traces = [next(t for t in a.traces if t.name == "arm_limits") for a in (budget, paper)]
+    assert budget.metrics.qp_failures == 0
+    for row in ("R_ELBOW_P:upper", "L_ELBOW_P:upper"):
+        k = traces[0].row_names.index(row)
+        hf_budget, hf_paper = (high_frequency_rms(t, k) for t in traces)
+        speed = -traces[1].hd[:, k][traces[1].h[:, k] <= 0.1].min()
+        print(f"{row}: approach {speed:.2f} rad/s; HF RMS hdd budget {hf_budget:.3f}, paper "
+              f"{hf_paper:.3f} rad/s^2 (ratio {hf_budget / hf_paper:.3f}); min h budget "
+              f"{1e3 * traces[0].h[:, k].min():.3f}, paper {1e3 * traces[1].h[:, k].min():.3f}"
+              " mrad")
+        assert speed > 1.5  # a fast approach, as designed
+        assert traces[0].h[:, k].min() > -1e-4  # no violation (encoder noise level)
+        assert traces[0].h[-1, k] < 0.01  # it still reaches the limit
+        assert hf_budget < 0.3 * hf_paper
+
+
+def test_a_hand_driven_into_the_torso_does_not_topple_the_robot(tmp_path_factory):
+    """Issue 11 item 4: a frame target inside the torso, hand-torso distance constraint on.
+
+    Measured (lockstep, adaptive): with balance off the base pitches back and the robot falls
+    (1.6 m drop, velocity damper too); with the default balance constraint the base leans
+    5.5 deg back and stays, the hand held 14-26 mm outside delta_min.
+    """
+    a = run(tmp_path_factory, "hand_into_torso", "adaptive_gains")
+    q = a.run.truth.q
+    drop = q[0, 2] - q[:, 2].min()
+    tilt = np.degrees(np.arccos(np.clip(1 - 2 * (q[:, 3] ** 2 + q[:, 4] ** 2), -1, 1))).max()
+    r = rows(a, "hand_torso")[0]
+    print(f"base drop {1e3 * drop:.1f} mm, tilt {tilt:.1f} deg, min h {1e3 * r.min_h:.2f} mm, "
+          f"QP failures {a.metrics.qp_failures}")
+    assert a.metrics.qp_failures == 0
+    assert drop < 0.05 and tilt < 10.0
+    assert r.time_active > 1.0 and r.max_violation <= 2e-3
