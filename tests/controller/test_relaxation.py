@@ -1,5 +1,7 @@
 """The always-solvable fallback: lexicographic relaxation of an infeasible QP, by priority."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from test_controller import DT, config, imu, standing_q
@@ -54,6 +56,24 @@ def test_priority_zero_rows_are_never_relaxed():
     assert out.x[0] == pytest.approx(0.5, abs=1e-3)
     np.testing.assert_allclose(out.relaxation, [0.0, 0.5, 0.0], atol=1e-3)
     assert out.x[1] == pytest.approx(3.0, abs=1e-4)  # the feasible lower level still holds
+
+
+def test_torque_limits_give_way_first_only_when_they_cannot_hold_with_the_contacts():
+    # a friction-like row x0 >= 1 and a torque row x0 <= 0.5 (both never relaxed) cannot
+    # hold together: the torque row is relaxed, before the user row x1 >= 2
+    p = toy([([1, 0], 1.0, INF), ([1, 0], -INF, 0.5), ([0, 1], 2.0, INF)], [0, 0, 1])
+    lay = p.layout
+    p = dataclasses.replace(p, layout=dataclasses.replace(
+        lay, in_blocks=(("friction", 0, 1), ("torque", 1, 2), ("user", 2, 3))))
+    relaxation = LexicographicRelaxation(ProxQpSolver)
+    out = relaxation.solve(p)
+    assert not isinstance(out, str), out
+    assert out.x[0] == pytest.approx(1.0, abs=1e-3)
+    np.testing.assert_allclose(out.relaxation, [0.0, 0.5, 0.0], atol=1e-3)
+    assert relaxation.torque_relaxations == 1
+    # without a torque block to give way, the cycle fails
+    bare = toy([([1, 0], 1.0, INF), ([1, 0], -INF, 0.5), ([0, 1], 2.0, INF)], [0, 0, 1])
+    assert isinstance(LexicographicRelaxation(ProxQpSolver).solve(bare), str)
 
 
 def test_a_violation_is_measured_in_the_rows_units():

@@ -24,7 +24,11 @@ def main(argv: list[str] | None = None) -> int:
     """Console entry point; returns the exit code."""
     parser = argparse.ArgumentParser(
         prog="run_campaign", description="Random scenarios x formulations in lockstep, scored "
-        "from the simulator's ground truth; prints the claims table.")
+        "from the simulator's ground truth; prints the claims table.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="example:\n  run_campaign --n 30 --seed 0 --duration 4 --out runs/campaign\n"
+        "  (30 scenarios drawn with seed 0, each played with every formulation; the scenarios, "
+        "runs and\n  claims table are written under runs/campaign)")
     parser.add_argument("--n", type=int, default=30, help="number of scenarios (default 30)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the draw (default 0)")
     parser.add_argument("--duration", type=float, default=4.0,

@@ -32,6 +32,13 @@ last level's optimum is the hard one's (scaling a cost does not move its minimis
 shift. It is not a guarantee of safety for the robot: a relaxed row is a constraint that did
 not hold, reported as such.
 
+Degraded cases, counted: when a level's QP fails (out of iterations) after a higher one was
+solved, that level and those below keep the relaxation the higher level's x gives them
+(``level_failures``: a relaxation, not the least one); when the torque limits cannot hold with
+the contacts at all, they are relaxed first, before every user constraint
+(``torque_relaxations``). Only when the equalities and friction cones alone fail is there no
+relaxed solution.
+
 How the peers do it: TSID's HQP levels above 0 are weighted costs, not constraints, and an
 infeasible level 0 is a solver failure; PlaCo's soft constraints are weighted costs; mink's
 limits are hard and an infeasible QP raises. A weighted sum of slacks (one QP) would trade a
@@ -47,6 +54,10 @@ import numpy as np
 from controller_pkg.qp.proxqp_solver import ProxQpSolver
 from controller_pkg.qp.qp_problem import QpProblem
 
+#: The torque rows' level when they cannot hold with the contacts: before every user level.
+TORQUE_LAST_RESORT = 0.5
+#: Marks a cascade whose never-relaxed rows could not hold.
+HARD_SET_FAILED = "hard set failed"
 #: Bounds at or beyond this magnitude are no bound (the builder's QP_INFINITY is 1e20).
 BOUNDLESS = 1e19
 #: Weight of the tasks' cost in the level QPs (it only keeps them strictly convex).
@@ -104,6 +115,11 @@ class LexicographicRelaxation:
         self._layout = None
         #: cycles whose last QP (the tasks') failed: the last level's x was used
         self.task_stage_failures = 0
+        #: level QPs that failed after a higher level was solved: its rows and those below were
+        #: relaxed by what the higher level's x does to them
+        self.level_failures = 0
+        #: cycles whose torque limits had to be relaxed (they could not hold with the contacts)
+        self.torque_relaxations = 0
 
     def reset(self) -> None:
         """Forget the warm starts."""
@@ -118,12 +134,22 @@ class LexicographicRelaxation:
         if self._layout == problem.layout:
             return
         self._layout = problem.layout
-        self.priority = problem.layout.row_priorities()
-        self.order = tuple(sorted({int(p) for p in self.priority} - {0}))
-        self._levels = {p: self._make_solver() for p in self.order}
+        hard = problem.layout.row_priorities().astype(float)
+        soft_torque = hard.copy()
+        try:
+            soft_torque[problem.layout.rows("torque")] = TORQUE_LAST_RESORT
+        except KeyError:  # no torque rows (x = [vdot, tau, f] keeps them as box rows of C)
+            pass
+        self._priorities = (hard, soft_torque)
+        levels = sorted(set(soft_torque) - {0.0})
+        self._levels = {p: self._make_solver() for p in levels}
 
     def solve(self, problem: QpProblem, before_each=None) -> Relaxed | str:
         """The relaxed solution of ``problem``, or the status text of the QP that failed.
+
+        The torque limits are never relaxed, unless they cannot hold with the contacts at
+        all (the first level's QP fails): then, as a last resort, they are relaxed first,
+        before every user constraint, and the cycle is counted in ``torque_relaxations``.
 
         Args:
             problem: the hard QP (its rows' priorities are in its layout).
@@ -131,6 +157,26 @@ class LexicographicRelaxation:
                 returns False to stop (the status is then "time budget exhausted").
         """
         self._prepare(problem)
+        hard, soft_torque = self._priorities
+        out = self._cascade(problem, hard, before_each)
+        if isinstance(out, tuple) and np.array_equal(hard, soft_torque):
+            return out[1]  # no torque rows to give way
+        if isinstance(out, tuple):  # the hard set itself failed
+            retry = self._cascade(problem, soft_torque, before_each)
+            if isinstance(retry, Relaxed):
+                self.torque_relaxations += 1
+                return retry
+            return out[1] if isinstance(retry, tuple) else retry
+        return out
+
+    def _cascade(self, problem: QpProblem, priority: np.ndarray, before_each):
+        """Relaxed, a failure's status text, or (HARD_SET_FAILED, text).
+
+        (HARD_SET_FAILED, text) when the first level failed or none could be solved: the rows
+        of priority 0 cannot hold together.
+        """
+        self.priority = priority
+        self.order = tuple(sorted(set(priority) - {0.0}))
         p = problem
         n = p.H.shape[0]
         C, l, u = p.C, p.l, p.u
@@ -174,16 +220,28 @@ class LexicographicRelaxation:
                 return "time budget exhausted"
             sol = solver.solve_arrays(Hz, gz, Az, p.b, Cz, np.maximum(lz, -BOUNDLESS),
                                       np.minimum(uz, BOUNDLESS))
-            if isinstance(sol, str):
-                return f"relaxation level {level}: {sol}"
+            failure = sol if isinstance(sol, str) else None
+            if failure is None:
+                # the relaxation is what x does to the rows, not what the slack says: a level
+                # QP that met its tolerance on slacks of 1e5 may not have met it on x
+                cx = C @ sol.x[:n]
+                gap = np.maximum(np.maximum(l - cx, cx - u), 0.0)
+                if np.any(gap[keep] > relax[keep] + 2 * tol + 1e-6 * norm[keep]):
+                    failure = "inaccurate (a higher level's row moved)"
+            if failure is not None:
+                text = f"relaxation level {level:g}: {failure}"
+                if x is None:
+                    return HARD_SET_FAILED, text
+                # the levels above hold as relaxed: this one and those below keep what the
+                # last level's x does to them (a relaxation, not the least one)
+                self.level_failures += 1
+                cx = C @ x
+                gap = np.maximum(np.maximum(l - cx, cx - u), 0.0)
+                below = self.priority >= level
+                relax[below] = np.where(bounded[below], gap[below], 0.0)
+                break
             iterations += sol.iterations
             x = sol.x[:n]
-            # the relaxation is what x does to the rows, not what the slack says: a level QP
-            # that met its tolerance on slacks of 1e5 may not have met it on x
-            cx = C @ x
-            gap = np.maximum(np.maximum(l - cx, cx - u), 0.0)
-            if np.any(gap[keep] > relax[keep] + 2 * tol + 1e-6 * norm[keep]):
-                return f"relaxation level {level}: inaccurate (a higher level's row moved)"
             # below ZERO_RELAXATION of the level's scale, a gap is the regularisation's shift
             relax[rows] = np.where(gap[rows] > ZERO_RELAXATION * scale, gap[rows], 0.0)
             levels.append(level)
@@ -203,8 +261,8 @@ class LexicographicRelaxation:
             else:
                 self.task_stage_failures += 1
         if x is None:
-            return "infeasible, and no row to relax: the equalities, friction cones and " \
-                "torque limits cannot hold together"
+            return HARD_SET_FAILED, ("infeasible, and no row to relax: the equalities, "
+                                     "friction cones and torque limits cannot hold together")
         cx = C @ x
         violation = np.maximum(np.maximum(l - cx, cx - u), 0.0)
         violation[~bounded | ~soft] = 0.0

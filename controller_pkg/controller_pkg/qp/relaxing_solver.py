@@ -66,6 +66,15 @@ class RelaxingSolver(QpSolver):
         self.budget_exhausted = 0
 
     @property
+    def degraded(self) -> dict[str, int]:
+        """Counts of the relaxation's degraded cases (see ``lexicographic_relaxation``)."""
+        r = self.relaxation
+        if r is None:
+            return {}
+        return {"level_failures": r.level_failures, "torque_relaxations": r.torque_relaxations,
+                "task_stage_failures": r.task_stage_failures}
+
+    @property
     def initialisations(self) -> int:
         """(Re)initialisations of the hard QP's solver."""
         return self.hard.initialisations

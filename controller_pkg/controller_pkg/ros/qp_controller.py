@@ -621,6 +621,7 @@ class QpControllerNode(Node):
                   "relaxed_cycles": getattr(ctl.solver, "relaxed_cycles", 0),
                   "hard_qp_failures": getattr(ctl.solver, "hard_failures", 0),
                   "budget_exhausted": getattr(ctl.solver, "budget_exhausted", 0),
+                  **{f"relaxation.{k}": v for k, v in getattr(ctl.solver, "degraded", {}).items()},
                   "joint_states_period_ms": "unknown" if self.period.period is None
                   else f"{self.period.period * 1e3:.3f}",
                   "state_gaps": self.period.gaps,
