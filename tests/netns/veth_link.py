@@ -1,11 +1,12 @@
 """Two "machines" on one host: network namespaces joined by a veth pair, and DDS processes in them.
 
-Each namespace has only ``lo`` and its end of the veth, with a private 10.x address, so whatever
-a process in one says to the other crosses that link and nothing else (no route leaves a
-namespace). Processes run through ``ip netns exec`` with the documented several-machine
-settings (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET and ros_ws/fastdds_veth.xml.in rendered for the
-side's address), or with other DDS settings (the project's loopback defaults, to check they are
-not heard).
+Each namespace has only ``lo`` and its end of the veth, with an address of 127.0.0.0/8 (the
+only addresses this project targets: ``route_localnet`` lets the kernel route them over the
+veth inside these namespaces), so whatever a process in one says to the other crosses that link
+and nothing else (no route leaves a namespace). Processes run through ``ip netns exec`` with
+the documented several-machine settings (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET and
+ros_ws/fastdds_veth.xml.in rendered for the side's address), or with other DDS settings (the
+project's loopback defaults, to check they are not heard).
 """
 
 import os
@@ -63,7 +64,7 @@ class VethLink:
     Always :meth:`close` it (the namespaces, and the veth with them, are deleted).
     """
 
-    def __init__(self, workdir: Path, subnet: str = "10.213.7"):
+    def __init__(self, workdir: Path, subnet: str = "127.213.7"):
         tag = f"{os.getpid() % 100000}"
         self.workdir = workdir
         self.processes: list[subprocess.Popen] = []
@@ -80,6 +81,9 @@ class VethLink:
                     side.interface)
                 _ip("-n", side.namespace, "link", "set", "lo", "up")
                 _ip("-n", side.namespace, "link", "set", side.interface, "up")
+                # 127/8 off the loopback interface is martian unless route_localnet is set
+                for conf in ("all", side.interface):
+                    _sysctl(side.namespace, f"net.ipv4.conf.{conf}.route_localnet=1")
         except Exception:
             self.close()
             raise
@@ -167,6 +171,13 @@ class VethLink:
         for side in (self.a, self.b):
             subprocess.run(["ip", "netns", "del", side.namespace], check=False,
                            capture_output=True)
+
+
+def _sysctl(namespace: str, setting: str) -> None:
+    out = subprocess.run(["ip", "netns", "exec", namespace, "sysctl", "-q", "-w", setting],
+                         check=False, capture_output=True, text=True)
+    if out.returncode != 0:
+        raise RuntimeError(f"sysctl {setting} in {namespace}: {out.stderr.strip()}")
 
 
 def _children(pid: int) -> list[int]:
