@@ -15,6 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from controller_pkg.joint_order import permutation_problem
 from sim_bridge.errors import SimulatorConfigurationError
 
 
@@ -37,14 +38,11 @@ class Ros2ControlLayout:
     def __init__(self, sim_joints: Sequence[str], joints: Sequence[str] = ()):
         sim = tuple(sim_joints)
         order = tuple(joints) or sim
-        unknown = [j for j in order if j not in sim]
-        repeated = sorted({j for j in order if order.count(j) > 1})
-        missing = [j for j in sim if j not in order]
-        if unknown or repeated or missing:
+        problem = permutation_problem(sim, order)
+        if problem:
             raise SimulatorConfigurationError(
                 "ros2_control.joints",
-                f"must list each of the simulator's {len(sim)} joints once; unknown "
-                f"{unknown[:5]}, repeated {repeated[:5]}, missing {missing[:5]}")
+                f"must list each of the simulator's {len(sim)} joints once; {problem}")
         self.names = order
         self.index = np.array([sim.index(j) for j in order])
 

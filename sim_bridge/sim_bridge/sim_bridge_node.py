@@ -35,11 +35,9 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from controller_pkg.params_file import unknown_key_message, unknown_keys
-from controller_pkg.ros.command_line import answer_help
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.joint_state_serializer import JointStateSerializer
-from controller_pkg.ros.startup import EXIT_CONFIGURATION, init_node_process
-from controller_pkg.ros.stop_signals import StopSignals
+from controller_pkg.ros.startup import EXIT_CONFIGURATION, start_node_process
 from controller_pkg.ros.visualization_publisher import LinkTfPublisher, publish_robot_description
 from sim_bridge.diagnostics import DiagnosticWindow, Throttle
 from sim_bridge.driver import TimedCommand
@@ -367,13 +365,12 @@ def main(args=None) -> int:
     """Console script ``sim_bridge``: ``sim_bridge --ros-args --params-file FILE.yaml``."""
     from controller_pkg.errors import ControllerError
 
-    answer_help("sim_bridge", __doc__,
-                "sim_bridge --ros-args --params-file sim_bridge/config/sim_bridge.yaml "
-                "-p mode:=realtime", args)
-    code = init_node_process("sim_bridge", args)
+    code, stop = start_node_process(
+        "sim_bridge", __doc__,
+        "sim_bridge --ros-args --params-file sim_bridge/config/sim_bridge.yaml -p mode:=realtime",
+        args)
     if code:
         return code
-    stop = StopSignals()
     node = None
     try:
         node = SimBridgeNode()

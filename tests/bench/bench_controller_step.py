@@ -51,16 +51,22 @@ def config(eliminate_torque: bool, formulation: str) -> dict:
     }
 
 
+def standing_state(robot, ctl) -> tuple[np.ndarray, np.ndarray]:
+    """(q, v) at the reference posture, the feet's soles on the ground, at rest."""
+    data = robot.model.createData()
+    q = robot.q_reference.copy()
+    pin.framesForwardKinematics(robot.model, data, q)
+    foot = ctl.builder.contacts[0]
+    q[2] = -(data.oMi[foot.joint_id] * foot.joint_to_sole).translation[2]
+    return q, np.zeros(robot.nv)
+
+
 def run(steps: int, eliminate_torque: bool, formulation: str) -> dict:
     """Step the controller ``steps`` times; phase durations in [ms], shape (steps,) each."""
     robot, cfg = config(eliminate_torque, formulation)
     ctl = build_controller(cfg, robot)
     model, data = robot.model, robot.model.createData()
-    q = robot.q_reference.copy()
-    pin.framesForwardKinematics(model, data, q)
-    foot = ctl.builder.contacts[0]
-    q[2] = -(data.oMi[foot.joint_id] * foot.joint_to_sole).translation[2]
-    v = np.zeros(robot.nv)
+    q, v = standing_state(robot, ctl)
     pin.framesForwardKinematics(model, data, q)
     hand = data.oMf[robot.frame_id("r_wrist")].translation.copy()
     ctl.builder.tasks[1].set_target(hand + np.array([0.25, -0.15, 0.1]))

@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 import pinocchio as pin
-from bench_controller_step import config
+from bench_controller_step import config, standing_state
 
 from controller_pkg.config import build_controller
 from controller_pkg.qp.relaxing_solver import RELAXED
@@ -24,12 +24,8 @@ def run(steps: int) -> dict:
         "type": "joint_position", "joints": ["R_ELBOW_P"],
         "formulation": {"type": "adaptive_gains", "h_d": 0.1}}
     ctl = build_controller(cfg, robot)
-    model, data = robot.model, robot.model.createData()
-    q = robot.q_reference.copy()
-    pin.framesForwardKinematics(model, data, q)
-    foot = ctl.builder.contacts[0]
-    q[2] = -(data.oMi[foot.joint_id] * foot.joint_to_sole).translation[2]
-    v = np.zeros(robot.nv)
+    model = robot.model
+    q, v = standing_state(robot, ctl)
     window = next(p.geometry for p in ctl.builder.constraints if p.name == "elbow_window")
     elbow = 7 + robot.joint_index("R_ELBOW_P")
     dt = ctl.dt

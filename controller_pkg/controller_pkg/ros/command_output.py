@@ -17,6 +17,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from controller_pkg.errors import ConfigurationError
+from controller_pkg.joint_order import permutation_problem
 from controller_pkg.ros.joint_state_serializer import JointStateSerializer
 
 #: Values of the ``command_interface`` parameter.
@@ -62,15 +63,12 @@ class ForwardCommandOutput:
     def __init__(self, joint_names, topic: str, joints=()):
         model = tuple(joint_names)
         order = tuple(joints) or model
-        unknown = [j for j in order if j not in model]
-        repeated = sorted({j for j in order if order.count(j) > 1})
-        missing = [j for j in model if j not in order]
-        if unknown or repeated or missing:
+        problem = permutation_problem(model, order)
+        if problem:
             raise ConfigurationError(
                 "forward_command.joints",
                 f"must list each of the model's {len(model)} actuated joints once, in the "
-                f"forward controller's order; unknown {unknown[:5]}, repeated {repeated[:5]}, "
-                f"missing {missing[:5]}")
+                f"forward controller's order; {problem}")
         if not topic.strip():
             raise ConfigurationError("forward_command.topic", "is empty")
         self.topic = topic

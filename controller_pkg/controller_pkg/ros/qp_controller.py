@@ -44,12 +44,10 @@ from controller_pkg.errors import ConfigurationError, ControllerError
 from controller_pkg.params_file import unknown_key_message, unknown_keys
 from controller_pkg.robot_model import JVRC1_FINGER_JOINTS, RobotModel
 from controller_pkg.ros import conversions as conv
-from controller_pkg.ros.command_line import answer_help
 from controller_pkg.ros.command_output import INTERFACES, make_output
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
-from controller_pkg.ros.startup import EXIT_CONFIGURATION, init_node_process
-from controller_pkg.ros.stop_signals import StopSignals
+from controller_pkg.ros.startup import EXIT_CONFIGURATION, start_node_process
 from controller_pkg.ros.visualization_publisher import (
     ESTIMATED_PREFIX,
     LinkTfPublisher,
@@ -689,13 +687,11 @@ def _key(msg) -> tuple[int, int]:
 
 def main(args=None):
     """Console script entry point: a bad params file fails here with the parameter named."""
-    answer_help("qp_controller", __doc__,
-                "qp_controller --ros-args --params-file "
-                "controller_pkg/config/qp_controller.yaml", args)
-    code = init_node_process("qp_controller", args)
+    code, stop = start_node_process(
+        "qp_controller", __doc__,
+        "qp_controller --ros-args --params-file controller_pkg/config/qp_controller.yaml", args)
     if code:
         return code
-    stop = StopSignals()
     try:
         node = QpControllerNode()
     except (ControllerError, ValueError, ParameterException) as exc:
