@@ -32,9 +32,10 @@ last level's optimum is the hard one's (scaling a cost does not move its minimis
 shift. It is not a guarantee of safety for the robot: a relaxed row is a constraint that did
 not hold, reported as such.
 
-Degraded cases, counted: when a level's QP fails (out of iterations) after a higher one was
-solved, that level and those below keep the relaxation the higher level's x gives them
-(``level_failures``: a relaxation, not the least one); when the torque limits cannot hold with
+Degraded cases, counted: when a level's QP fails (out of iterations), that level and those
+below keep the relaxation the higher level's x gives them, or, for the first level, the x of
+the tasks under the never-relaxed rows alone (``level_failures``: a relaxation, not the least
+one); when the torque limits cannot hold with
 the contacts at all, they are relaxed first, before every user constraint
 (``torque_relaxations``). Only when the equalities and friction cones alone fail is there no
 relaxed solution.
@@ -112,6 +113,7 @@ class LexicographicRelaxation:
         self._make_solver = partial(make_solver, eps_rel=LEVEL_RELATIVE_TOLERANCE)
         self._levels: dict[int, ProxQpSolver] = {}
         self._last = make_solver()
+        self._hard_only = make_solver()
         self._layout = None
         #: cycles whose last QP (the tasks') failed: the last level's x was used
         self.task_stage_failures = 0
@@ -123,7 +125,7 @@ class LexicographicRelaxation:
 
     def reset(self) -> None:
         """Forget the warm starts."""
-        for solver in self.solvers():
+        for solver in (*self.solvers(), self._hard_only):
             solver.reset()
 
     def solvers(self):
@@ -168,6 +170,11 @@ class LexicographicRelaxation:
                 return retry
             return out[1] if isinstance(retry, tuple) else retry
         return out
+
+    def _hard_set_point(self, p: QpProblem, keep: np.ndarray) -> np.ndarray | None:
+        """The tasks' optimum under the never-relaxed rows ``keep`` alone (None: no solution)."""
+        sol = self._hard_only.solve_arrays(p.H, p.g, p.A, p.b, p.C[keep], p.l[keep], p.u[keep])
+        return None if isinstance(sol, str) else sol.x
 
     def _cascade(self, problem: QpProblem, priority: np.ndarray, before_each):
         """Relaxed, a failure's status text, or (HARD_SET_FAILED, text).
@@ -231,7 +238,10 @@ class LexicographicRelaxation:
             if failure is not None:
                 text = f"relaxation level {level:g}: {failure}"
                 if x is None:
-                    return HARD_SET_FAILED, text
+                    # the first level: its "level above" is the never-relaxed rows alone
+                    x = self._hard_set_point(p, keep)
+                    if x is None:
+                        return HARD_SET_FAILED, text
                 # the levels above hold as relaxed: this one and those below keep what the
                 # last level's x does to them (a relaxation, not the least one)
                 self.level_failures += 1
