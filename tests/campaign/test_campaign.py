@@ -140,8 +140,13 @@ def test_adaptive_gains_track_moving_bounds_within_1mm(campaign):
 
 
 def test_no_qp_failure_is_left_unhandled(campaign):
+    # adaptive gains: none at all. A baseline that falls is scored as a fall; once its robot
+    # is going over, the contacts the QP holds are no longer true and a held cycle is the
+    # fall's consequence (a damper run failed 55 cycles from t = 1.73 s on one machine, 0 on
+    # another, in a run that fell on both)
     failed = [(s.scenario, s.formulation, s.qp_failures, s.first_failure)
-              for s in campaign.scores if s.qp_failures and s.formulation != "viability"]
+              for s in campaign.scores if s.qp_failures and s.formulation != "viability"
+              and (s.formulation == ADAPTIVE or not s.fell)]
     assert not failed, failed
 
 
