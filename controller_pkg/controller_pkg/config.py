@@ -37,7 +37,8 @@ Schema (every key optional unless marked; ranges are checked, errors name the pa
       left_shoulder: {type: joint_position, joints: [L_SHOULDER_R, L_SHOULDER_P],
                       formulation: {type: adaptive_gains, h_d: 0.1},
                       priority: 1}          # when relaxed: 1 first; default by geometry
-                                            # (joint limits 1, balance 2, others 3)
+                                            # (joint limits 1, balance 2, com_polygon 3,
+                                            # others 4)
     balance:                        # CoM in the feet's support polygon (on by default)
       enabled: true
       margin: 0.02                  # inward [m], >= 0
@@ -57,6 +58,7 @@ from functools import partial
 import numpy as np
 
 from controller_pkg.constraints import GEOMETRIES
+from controller_pkg.constraints.com_polygon import ComPolygon
 from controller_pkg.constraints.support_polygon import SupportPolygon
 from controller_pkg.constraints.validation import get_bool, get_choice, get_float
 from controller_pkg.contacts.foot_contact import (
@@ -228,6 +230,21 @@ def build_balance(robot: RobotModel, cfg: Mapping, contacts) -> list[ConstraintP
                            _priority(bcfg.get("priority"), "balance"))]
 
 
+def keep_com_polygons_within_reach(robot: RobotModel, constraints, contacts) -> None:
+    """Tie each CoM polygon to the feet's support polygon (balance's, or the bare feet's).
+
+    Raises:
+        ConstraintDefinitionError: a CoM polygon shares no point with it.
+    """
+    polygons = [p.geometry for p in constraints if type(p.geometry) is ComPolygon]
+    if not polygons or not contacts:
+        return
+    feet = next((p.geometry for p in constraints if isinstance(p.geometry, SupportPolygon)),
+                None) or SupportPolygon("feet", robot, contacts, margin=0.0)
+    for polygon in polygons:
+        polygon.keep_within_reach(feet)
+
+
 def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controller:
     """A controller from a config dict (see the module docstring); default robot JVRC-1.
 
@@ -242,6 +259,7 @@ def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controlle
         contacts = build_contacts(robot, cfg)
         constraints = build_constraints(robot, cfg)
         constraints += build_balance(robot, cfg, contacts)
+        keep_com_polygons_within_reach(robot, constraints, contacts)
     except ConfigurationError:
         raise
     except ControllerError as exc:  # e.g. FrameNotFound from a task or contact

@@ -168,9 +168,14 @@ def test_priorities_default_by_geometry_and_follow_the_params(robot):
                     "upper": [1, 1, 2], "formulation": {"type": "adaptive_gains", "h_d": 0.05}},
             "box_first": {"type": "cartesian_box", "frame": "l_wrist", "lower": [-1, -1, 0],
                           "upper": [1, 1, 2], "priority": 1,
-                          "formulation": {"type": "adaptive_gains", "h_d": 0.05}}}
+                          "formulation": {"type": "adaptive_gains", "h_d": 0.05}},
+            "com": {"type": "com_polygon", "vertices": [[0, -0.05], [0.1, -0.05], [0.1, 0.05],
+                                                        [0, 0.05]],
+                    "formulation": {"type": "adaptive_gains", "h_d": 0.03}}}
     ctl = build_controller(config(constraints=cons), robot)
     lay = ctl.builder.layout
     levels = dict(zip((b[0] for b in lay.in_blocks), lay.in_priorities, strict=True))
-    assert levels["elbow"] == 1 and levels["box"] == 3 and levels["box_first"] == 1
+    assert levels["elbow"] == 1 and levels["box"] == 4 and levels["box_first"] == 1
+    # balance (the feet) above a user's CoM polygon, both above the arms' constraints
+    assert levels.get("balance", 2) == 2 and levels["com"] == 3
     assert levels["torque"] == 0 and levels["left_foot.friction"] == 0

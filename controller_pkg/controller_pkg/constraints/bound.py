@@ -29,6 +29,9 @@ class Bound:
         self._rate = np.zeros_like(values)
         self._t0 = np.zeros_like(values)
         self._moving = False  # any ramp set: constant bounds skip the ramp arithmetic
+        #: the geometry's check of a whole set of targets (None: any in ``limits``): returns
+        #: what is wrong with them, or None
+        self.check = None
 
     @property
     def size(self) -> int:
@@ -51,6 +54,13 @@ class Bound:
                 self.name, f"row {row} out of range [0, {self.size - 1}] (or -1 for all)"
             )
         rows = slice(None) if row == -1 else slice(row, row + 1)
+        if self.check is not None:
+            targets = self._target.copy()
+            targets[rows] = value
+            problem = self.check(targets)
+            if problem is not None:
+                raise ConstraintDefinitionError(self.name, f"bound {value} of row {row}: "
+                                                f"{problem}")
         current = self.value(t)
         self._start[rows] = current[rows]
         self._target[rows] = value

@@ -3,6 +3,7 @@
 from collections.abc import Mapping
 
 import numpy as np
+from scipy.optimize import linprog
 
 from controller_pkg.constraints.bound import Bound
 from controller_pkg.constraints.constraint import (
@@ -17,6 +18,18 @@ from controller_pkg.robot_model import RobotModel
 
 #: Range of a bound set at run time [the geometry's unit].
 BOUND_LIMITS = (-1.0, 1.0)
+
+
+def common_depth(normals: np.ndarray, offsets: np.ndarray) -> float:
+    """The depth of the half-planes' intersection: max over p of min_k (n_k^T p - b_k), in [m].
+
+    Negative: no point of the plane is inside every half-plane n_k^T p >= b_k (a linear
+    program; capped at 1 m for an unbounded set).
+    """
+    A = np.hstack([-np.asarray(normals, float), np.ones((len(offsets), 1))])
+    res = linprog([0.0, 0.0, -1.0], A_ub=A, b_ub=-np.asarray(offsets, float),
+                  bounds=[(None, None), (None, None), (None, 1.0)], method="highs")
+    return float(res.x[2]) if res.status == 0 else -np.inf
 
 
 class ComPolygon(ConstraintGeometry):
@@ -72,6 +85,38 @@ class ComPolygon(ConstraintGeometry):
         self.vertices = V
         self.normals = N
         self._names = tuple(f"edge{k}" for k in range(len(V)))
+        self.region = None
+
+    def keep_within_reach(self, region: "ComPolygon") -> None:
+        """Refuse polygons that share no point with ``region`` (the feet's support polygon).
+
+        Configured or moved by bound commands: the CoM cannot get there standing, and a
+        constraint that pulls it there drags the robot over (balance keeps ``region``).
+
+        Raises:
+            ConstraintDefinitionError: the configured polygon lies outside ``region``.
+        """
+        self.region = region
+        problem = self.unreachable(self.bound.value(0.0))
+        if problem is not None:
+            raise ConstraintDefinitionError(f"{self.name}.vertices", problem)
+        self.bound.check = self.unreachable
+
+    def unreachable(self, offsets: np.ndarray) -> str | None:
+        """What is wrong with the polygon of edge ``offsets`` (None: it is reachable)."""
+        if common_depth(self.normals, offsets) < 0.0:
+            return "the edges cross: the polygon is empty"
+        if self.region is None:
+            return None
+        depth = common_depth(np.vstack([self.normals, self.region.normals]),
+                             np.concatenate([offsets, self.region.bound.value(0.0)]))
+        if depth < 0.0:
+            return (f"the polygon shares no point with the feet's support polygon "
+                    f"({self.region.name}: vertices "
+                    f"{np.round(self.region.vertices, 3).tolist()} shrunk by "
+                    f"{self.region.margin:g} m; about {-2e3 * depth:.0f} mm apart): the CoM "
+                    "cannot get there standing")
+        return None
 
     @classmethod
     def from_config(cls, name: str, robot: RobotModel, cfg: Mapping) -> "ComPolygon":

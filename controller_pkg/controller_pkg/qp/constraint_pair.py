@@ -8,9 +8,9 @@ from controller_pkg.formulations.formulation import Formulation
 #: Default priority by geometry: the robot's joint limits first, balance next, then what the
 #: user asks of the arms, the head and the hands.
 DEFAULT_PRIORITIES = {"joint_position": 1, "joint_velocity": 1, "support_polygon": 2,
-                      "com_polygon": 2}
+                      "com_polygon": 3}
 #: Default priority of every other geometry (distances, boxes, fields of view, velocities).
-LOWEST_DEFAULT_PRIORITY = 3
+LOWEST_DEFAULT_PRIORITY = 4
 
 
 class ConstraintPair(NamedTuple):
