@@ -21,6 +21,9 @@ os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(1, 100)))
 os.environ.setdefault("MPLBACKEND", "Agg")
+# ProxSuite's generic build: lockstep runs bit-identical across processes
+# (controller_pkg.qp.proxsuite_build; set before anything imports proxsuite)
+os.environ.setdefault("QP_REPRODUCIBLE", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 

@@ -32,9 +32,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-import proxsuite
 
 from controller_pkg.config import build_controller
+from controller_pkg.qp.proxsuite_build import proxsuite  # the build QP_REPRODUCIBLE asks for
 from controller_pkg.robot_model import RobotModel
 
 DT = 0.005

@@ -36,10 +36,10 @@ from dataclasses import dataclass, field
 import coal
 import numpy as np
 import pinocchio as pin
-import proxsuite
 
 from controller_pkg.collision import CollisionBodies, CollisionPair
 from controller_pkg.collision.coal_distance import distance_request
+from controller_pkg.qp.proxsuite_build import proxsuite  # the build QP_REPRODUCIBLE asks for
 from controller_pkg.robot_model import RobotModel
 
 #: Distance error in [m] counted as a disagreement.

@@ -18,7 +18,8 @@ import os
 import sys
 
 import numpy as np
-import proxsuite
+
+from controller_pkg.qp.proxsuite_build import proxsuite  # the build QP_REPRODUCIBLE asks for
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_constraint_types import (  # noqa: E402 - the benchmark's own folder

@@ -69,9 +69,9 @@ def test_a_seed_reproduces_the_campaign(campaign):
     again = generate(N, SEED, DURATION)
     assert [g.raw for g in again] == [g.raw for g in campaign.scenarios]
     assert [g.raw for g in generate(N, SEED + 1, DURATION)] != [g.raw for g in again]
-    # and a run is deterministic: the same scenario scores the same, to the last bits (a
-    # rerun after the 36 other runs of this process differed by 1e-11 relative once: some
-    # state carried between runs in the cached models, not identified)
+    # and a run is deterministic: the same scenario scores the same, to the last bits (with
+    # ProxSuite's AVX builds a rerun differed by 1e-11 relative once: their answers depend on
+    # where their memory lies; the suite runs the generic build, qp/proxsuite_build.py)
     g = campaign.scenarios[0]
     first = next(s for s in campaign.scores if s.scenario == g.name)
     rerun = score_run(run_lockstep(parse_scenario(g.raw, first.formulation)),

@@ -5,10 +5,10 @@ timeline event applied one state late, or an IMU sample paired with the wrong st
 joints by about 1e-4 rad within a fraction of a second). The timeline's event is stamped and
 applied at its state (controller_pkg.schedule); each cycle uses the IMU sample of its state.
 
-Not bit-identical yet: with identical inputs and an identical QP, the node's first ProxQP
-solve differs between processes in the last bits (1e-22 rad on the first command, 3e-13 rad
-after 1.5 s), which the library alone does not show. The tolerance below is far above that and
-far below an event applied one state late.
+Bit-identical: run_scenario starts lockstep nodes with ProxSuite's generic build
+(``QP_REPRODUCIBLE``, controller_pkg.qp.proxsuite_build). With the AVX builds, identical inputs
+and an identical QP gave answers that differed between processes in the last bits (1e-22 rad on
+the first command, 3e-13 rad after 1.5 s): their results depend on where their memory lies.
 """
 
 import dataclasses
@@ -47,4 +47,4 @@ def test_two_lockstep_runs_give_the_same_ground_truth(tmp_path):
     assert common[0] <= (1, 5_000_000) and len(common) >= round(scenario.duration / 0.005)
     worst = max(float(np.abs(a[k] - b[k]).max()) for k in common)
     print(f"{len(common)} states in both runs, largest difference {worst:.3g} rad")
-    assert worst < 1e-9
+    assert worst == 0.0

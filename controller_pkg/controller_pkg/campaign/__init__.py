@@ -8,7 +8,15 @@ each run from the true state only (:func:`score_run`) and tabulates the claims
 
 .. math:: \text{ratio}_f = \operatorname{median}_s \frac{\text{figure}_{adaptive}(s)}
     {\text{figure}_f(s)}
+
+Importing this package asks for ProxSuite's reproducible build (``QP_REPRODUCIBLE``, see
+:mod:`controller_pkg.qp.proxsuite_build`) unless the environment says otherwise, so that a seed
+reproduces a campaign in any process; it takes effect only if proxsuite is not loaded yet.
 """
+
+import os
+
+os.environ.setdefault("QP_REPRODUCIBLE", "1")  # before the imports below load proxsuite
 
 from controller_pkg.campaign.campaign import Campaign, run_campaign
 from controller_pkg.campaign.claims_table import (

@@ -1,9 +1,9 @@
 """ProxSuite's dense ProxQP, persistent and warm-started."""
 
 import numpy as np
-import proxsuite
 
 from controller_pkg.errors import ConfigurationError, InfeasibleQp
+from controller_pkg.qp.proxsuite_build import proxsuite
 from controller_pkg.qp.qp_problem import QpProblem
 from controller_pkg.qp.qp_solver import QpSolution, QpSolver
 

@@ -35,6 +35,7 @@ from std_srvs.srv import SetBool
 
 from constraint_msgs.msg import BoundCommand, ControllerStatus
 from controller_pkg.errors import ConfigurationError
+from controller_pkg.qp.proxsuite_build import REPRODUCIBLE_ENV
 from controller_pkg.ros.executors import make_executor
 from controller_pkg.ros.mcap_recorder import recorder_subscribed
 from controller_pkg.ros.stop_signals import StopSignals
@@ -367,9 +368,12 @@ def run_in_process(scenario: Scenario, out: Path, timeout: float | None = None,
     return out / "bag"
 
 
-def _start(cmd: list[str], log: Path) -> subprocess.Popen:
+def _start(cmd: list[str], log: Path, lockstep: bool) -> subprocess.Popen:
+    env = os.environ.copy()
+    if lockstep:  # reruns bit-identical (controller_pkg.qp.proxsuite_build)
+        env.setdefault(REPRODUCIBLE_ENV, "1")
     with open(log, "w") as f:
-        return subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=os.environ.copy())
+        return subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=env)
 
 
 def _stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout: float = 20.0):
@@ -395,6 +399,7 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None,
         return [path, "--ros-args", "--params-file", str(files[name])]
 
     procs = {}
+    lockstep = scenario.sim.get("mode", "lockstep") != "realtime"
     rclpy.init()
     stop = StopSignals()
     player = TimelinePlayer(scenario)
@@ -402,7 +407,7 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None,
     executor.add_node(player)
     try:
         procs["mcap_recorder"] = _start(cmd("mcap_recorder", "mcap_recorder"),
-                                        logs / "mcap_recorder.log")
+                                        logs / "mcap_recorder.log", lockstep)
 
         def check_alive():
             for name, p in procs.items():
@@ -414,10 +419,11 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None,
         # the recorder first, subscribed to every topic, then the publishers
         _wait_for(executor, lambda: check_alive() or recorder_subscribed(player, topics), 60.0,
                   "mcap_recorder's subscriptions", stop=stop)
-        procs["sim_bridge"] = _start(cmd("sim_bridge", "sim_bridge"), logs / "sim_bridge.log")
+        procs["sim_bridge"] = _start(cmd("sim_bridge", "sim_bridge"), logs / "sim_bridge.log",
+                                     lockstep)
         set_paused(executor, player, True)
         procs["qp_controller"] = _start(cmd("qp_controller", "qp_controller"),
-                                        logs / "qp_controller.log")
+                                        logs / "qp_controller.log", lockstep)
         t0 = time.monotonic()
 
         def running():
