@@ -21,7 +21,8 @@ OK, WARN = 0, 1
 #: Counters whose increase within a window makes the report a warning, with their wording.
 _WARNINGS = (("missed_deadlines", "missed deadlines"), ("late_commands", "late commands"),
              ("rejected_commands", "rejected commands"), ("clamped_commands", "clamped commands"),
-             ("overruns", "overruns"), ("resyncs", "resyncs"))
+             ("unreadable_commands", "unreadable commands"), ("overruns", "overruns"),
+             ("resyncs", "resyncs"))
 
 
 @dataclass(frozen=True)
@@ -63,7 +64,8 @@ class DiagnosticWindow:
         return {
             "steps": c.steps, "missed_deadlines": c.missed_deadlines,
             "late_commands": c.late_commands, "commands_accepted": c.commands_accepted,
-            "stale_commands": c.stale_commands, "resets": c.resets,
+            "stale_commands": c.stale_commands, "unreadable_commands": c.unreadable_commands,
+            "resets": c.resets,
             "rejected_commands": guard.total_rejected(),
             "clamped_commands": sum(guard.clamped.values()),
             **{f"rejected.{k}": guard.rejected[k] for k in REJECTION_KINDS},

@@ -54,6 +54,7 @@ class DriveCounters:
         late_commands: answers that arrived after their deadline (real time).
         commands_accepted: commands taken (clamped or not).
         stale_commands: commands ignored: their stamp answers no pending state.
+        unreadable_commands: commands whose bytes were no JointState (ignored).
         resets: resets to the initial posture.
     """
 
@@ -62,6 +63,7 @@ class DriveCounters:
     late_commands: int = 0
     commands_accepted: int = 0
     stale_commands: int = 0
+    unreadable_commands: int = 0
     resets: int = 0
 
 

@@ -35,8 +35,15 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from controller_pkg.params_file import unknown_key_message, unknown_keys
+from controller_pkg.ros.conversions import MessageError
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
+from controller_pkg.ros.float_field_template import (
+    IMU_FIELDS,
+    ODOMETRY_FIELDS,
+    FloatFieldTemplate,
+)
 from controller_pkg.ros.joint_state_serializer import JointStateSerializer
+from controller_pkg.ros.sensor_cdr import JointStateReader
 from controller_pkg.ros.startup import EXIT_CONFIGURATION, start_node_process
 from controller_pkg.ros.visualization_publisher import LinkTfPublisher, publish_robot_description
 from sim_bridge.diagnostics import DiagnosticWindow, Throttle
@@ -159,7 +166,11 @@ class SimBridgeNode(Node):
         else:
             self._pub_js = self.create_publisher(JointState, "joint_states", qos)
             self._pub_imu = self.create_publisher(Imu, "imu", qos)
-            self.create_subscription(JointState, "joint_commands", self._on_command, qos)
+            # raw: read by sensor_cdr (rclpy's conversion costs about 30 us, between the
+            # command's arrival and the next state)
+            self._command_reader = JointStateReader()
+            self.create_subscription(JointState, "joint_commands", self._on_command, qos,
+                                     raw=True)
         self._pub_clock = self.create_publisher(Clock, "/clock", qos)
         self._pub_gt_base = self.create_publisher(Odometry, "sim/ground_truth/base", qos)
         self._pub_gt_joints = self.create_publisher(JointState, "sim/ground_truth/joints", qos)
@@ -213,18 +224,22 @@ class SimBridgeNode(Node):
 
     def _build_messages(self, robot) -> None:
         n = self.sim.config.noise
-        self._imu = Imu()
-        self._imu.header.frame_id = robot.imu_frame
+        imu = Imu()
+        imu.header.frame_id = robot.imu_frame
         cov = np.zeros(9)
         for std, field in ((n.imu_orientation_std, "orientation_covariance"),
                            (n.imu_gyro_std, "angular_velocity_covariance"),
                            (n.imu_accel_std, "linear_acceleration_covariance")):
             cov[[0, 4, 8]] = std**2
-            setattr(self._imu, field, cov.tolist())
+            setattr(imu, field, cov.tolist())
+        # Imu and Odometry from CDR templates: rclpy's conversion costs 40-50 us each
+        self._imu_bytes = FloatFieldTemplate(imu, IMU_FIELDS)
+        self._last_imu = b""
         self._clock_msg = Clock()
-        self._gt_base = Odometry()
-        self._gt_base.header.frame_id = "world"
-        self._gt_base.child_frame_id = self.sim.mj.root_body
+        gt_base = Odometry()
+        gt_base.header.frame_id = "world"
+        gt_base.child_frame_id = self.sim.mj.root_body
+        self._gt_base_bytes = FloatFieldTemplate(gt_base, ODOMETRY_FIELDS)
         # fixed names: serialized from a CDR template (rclpy's conversion of 32 names costs
         # more than the rest of the publication)
         fields = ("position", "velocity") if self.publish_velocities else ("position",)
@@ -254,14 +269,8 @@ class SimBridgeNode(Node):
         self._state_ns = sim.time_ns
         js = self._last_js = self._js_bytes.serialize(sec, nanosec, *arrays)
         imu = sim.read_imu()
-        m = self._imu
-        m.header.stamp = stamp
-        o = imu.orientation_xyzw
-        m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w = o.tolist()
-        w = imu.angular_velocity
-        m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = w.tolist()
-        a = imu.linear_acceleration
-        m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = a.tolist()
+        m = self._last_imu = self._imu_bytes.serialize(sec, nanosec, np.concatenate(
+            (imu.orientation_xyzw, imu.angular_velocity, imu.linear_acceleration)))
         self._clock_msg.clock = stamp
         # what the controller waits for goes out first; the rest overlaps with its work
         self._pub_js.publish(js)
@@ -274,15 +283,9 @@ class SimBridgeNode(Node):
 
     def _publish_ground_truth(self, stamp: Time) -> None:
         gt = self.sim.ground_truth()
-        b = self._gt_base
-        b.header.stamp = stamp
-        pose, twist = b.pose.pose, b.twist.twist
-        pose.position.x, pose.position.y, pose.position.z = gt.base_position.tolist()
-        (pose.orientation.x, pose.orientation.y, pose.orientation.z,
-         pose.orientation.w) = gt.base_orientation_xyzw.tolist()
-        twist.linear.x, twist.linear.y, twist.linear.z = gt.base_linear_velocity.tolist()
-        twist.angular.x, twist.angular.y, twist.angular.z = gt.base_angular_velocity.tolist()
-        self._pub_gt_base.publish(b)
+        self._pub_gt_base.publish(self._gt_base_bytes.serialize(stamp.sec, stamp.nanosec, (
+            *gt.base_position, *gt.base_orientation_xyzw, *gt.base_linear_velocity,
+            *gt.base_angular_velocity)))
         self._pub_gt_joints.publish(self._gt_bytes.serialize(
             stamp.sec, stamp.nanosec, gt.position, gt.velocity, gt.effort))
 
@@ -291,14 +294,27 @@ class SimBridgeNode(Node):
 
     def _republish_state(self) -> None:
         self._pub_js.publish(self._last_js)
-        self._pub_imu.publish(self._imu)
+        self._pub_imu.publish(self._last_imu)
         self._pub_clock.publish(self._clock_msg)
 
     # ------------------------------------------------------------------ commands
-    def _on_command(self, msg: JointState) -> None:
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self._submit(TimedCommand(tuple(msg.name), np.array(msg.position, dtype=float),
-                                  np.array(msg.velocity, dtype=float), stamp, time.monotonic()))
+    def _on_command(self, data: bytes) -> None:
+        arrival = time.monotonic()
+        try:
+            msg = self._command_reader.read(data)
+        except MessageError as exc:
+            self._reject_unreadable(str(exc))
+            return
+        self._submit(TimedCommand(msg.name, msg.position, msg.velocity, msg.stamp_ns, arrival))
+
+    def _reject_unreadable(self, reason: str) -> None:
+        """A command whose bytes are no JointState: ignored and counted, the last one held."""
+        with self._lock:
+            counters = self.driver.counters
+            counters.unreadable_commands += 1
+        self._on_event("unreadable_command", f"ignored joint_commands: {reason}; holding the "
+                                             f"last valid command ({counters.unreadable_commands}"
+                                             " unreadable so far)")
 
     def _on_forward_command(self, msg: Float64MultiArray) -> None:
         """A forward command: q* in the layout's order; it answers the last state published.

@@ -172,6 +172,28 @@ def test_bad_input_is_rejected_and_the_controller_keeps_running(ros_context, exe
     assert ctl.cycles >= cycles + 95 and ctl.qp_failures == 0  # 100 states, some in flight
 
 
+def test_unreadable_sensor_bytes_are_rejected_and_the_controller_keeps_running(
+        ros_context, executor):
+    from sensor_msgs.msg import Imu
+
+    loop = ClosedLoop(ros_context, executor)
+    assert loop.run_for(0.3)
+    ctl = loop.controller
+    node = loop.truth
+    pubs = {"joint_states": node.create_publisher(JointState, "/joint_states", 10),
+            "imu": node.create_publisher(Imu, "/imu", 10)}
+    assert spin_until(executor, lambda: all(p.get_subscription_count() >= 1
+                                            for p in pubs.values()), timeout=5.0)
+    for topic, pub in pubs.items():
+        before = ctl.rejected
+        pub.publish(b"\x00\x01\x00\x00" + bytes(8))  # a header cut short, published raw
+        assert spin_until(executor, lambda b=before: ctl.rejected > b, timeout=5.0), topic
+        assert f"{topic} rejected" in ctl.last_error, ctl.last_error
+    cycles = ctl.cycles
+    assert loop.run_for(0.5)
+    assert ctl.cycles >= cycles + 95 and ctl.qp_failures == 0
+
+
 @pytest.mark.parametrize(("params", "name"), [
     ({"tasks.hand.type": "nope"}, "tasks.hand.type"),
     ({"tasks.hand.type": "frame_position", "tasks.hand.frame": "no_such_frame"}, "no_such_frame"),

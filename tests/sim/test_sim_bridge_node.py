@@ -336,3 +336,23 @@ def test_bad_parameter_fails_at_start_naming_it(ros_context):
                       parameter_overrides=[Parameter("servo.legs.kp", value=-1.0)])
     with pytest.raises(SimulatorConfigurationError, match="'mode'.*one of lockstep, realtime"):
         SimBridgeNode(context=ros_context, parameter_overrides=[Parameter("mode", value="x")])
+
+
+def test_unreadable_command_bytes_are_counted_and_ignored(ros_context, executor):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    sim = _node(ros_context, executor, **{"lockstep.timeout": 2.0, "diagnostics.period": 0.2})
+    ctl = Controller(ros_context, executor, sim.sim.q_initial, sim.joint_names)
+    reports = []
+    ctl.node.create_subscription(DiagnosticArray, "/diagnostics", reports.append, 10)
+    assert spin_until(executor, lambda: sim.steps >= 5, timeout=20.0)
+    # bytes that are no JointState (names count past the end), published raw
+    ctl.pub.publish(b"\x00\x01\x00\x00" + bytes(12) + b"\xff\xff\xff\x7f")
+    assert spin_until(executor, lambda: sim.driver.counters.unreadable_commands == 1,
+                      timeout=10.0)
+    steps = sim.steps
+    assert spin_until(executor, lambda: sim.steps >= steps + 20, timeout=20.0)  # still running
+    assert sim.rejected_commands == 0 and sim.missed_deadlines == 0
+    assert spin_until(executor, lambda: any(
+        kv.key == "unreadable_commands" and kv.value == "1"
+        for r in reports for kv in r.status[0].values), timeout=5.0)

@@ -4,9 +4,10 @@ import math
 
 import numpy as np
 from nav_msgs.msg import Odometry
-from sensor_msgs.msg import Imu, JointState
+from sensor_msgs.msg import JointState
 
 from constraint_msgs.msg import ConstraintState, ConstraintStateArray, ControllerStatus
+from controller_pkg.ros.float_field_template import ODOMETRY_FIELDS, FloatFieldTemplate
 
 
 class MessageError(ValueError):
@@ -42,11 +43,8 @@ class JointOrder:
         return q
 
 
-def imu_reading(msg: Imu) -> tuple[np.ndarray, np.ndarray]:
-    """(quaternion xyzw (4,), gyro [rad/s] (3,)) from an Imu message, checked."""
-    o, w = msg.orientation, msg.angular_velocity
-    quat = np.array([o.x, o.y, o.z, o.w])
-    gyro = np.array([w.x, w.y, w.z])
+def imu_reading(quat: np.ndarray, gyro: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(quaternion xyzw (4,), gyro [rad/s] (3,)) of an Imu sample, checked."""
     if not (np.all(np.isfinite(quat)) and np.all(np.isfinite(gyro))):
         raise MessageError("imu.orientation or imu.angular_velocity is NaN/Inf")
     norm = np.linalg.norm(quat)
@@ -97,16 +95,18 @@ def status_code(text: str) -> int:
     return ControllerStatus.QP_ERROR
 
 
-def estimated_base(stamp, q: np.ndarray, v: np.ndarray) -> Odometry:
-    """The estimated floating base: pose in world, twist in the base frame (as Pinocchio's)."""
-    msg = Odometry()
-    msg.header.stamp = stamp
-    msg.header.frame_id = "world"
-    msg.child_frame_id = "base_link"
-    p, o = msg.pose.pose.position, msg.pose.pose.orientation
-    p.x, p.y, p.z = (float(x) for x in q[0:3])
-    o.x, o.y, o.z, o.w = (float(x) for x in q[3:7])
-    lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
-    lin.x, lin.y, lin.z = (float(x) for x in v[0:3])
-    ang.x, ang.y, ang.z = (float(x) for x in v[3:6])
-    return msg
+class EstimatedBase:
+    """The estimated floating base as Odometry bytes: pose in world, twist in the base frame.
+
+    The twist is Pinocchio's (base frame), q[0:7] and v[0:6] of the estimate.
+    """
+
+    def __init__(self):
+        template = Odometry()
+        template.header.frame_id = "world"
+        template.child_frame_id = "base_link"
+        self._bytes = FloatFieldTemplate(template, ODOMETRY_FIELDS)
+
+    def serialize(self, stamp, q: np.ndarray, v: np.ndarray) -> bytes:
+        """CDR bytes of the estimate of the state stamped ``stamp``."""
+        return self._bytes.serialize(stamp.sec, stamp.nanosec, np.concatenate((q[:7], v[:6])))

@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 import rclpy
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped
 from nav_msgs.msg import Odometry
@@ -47,6 +48,7 @@ from controller_pkg.ros import conversions as conv
 from controller_pkg.ros.command_output import INTERFACES, make_output
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
+from controller_pkg.ros.sensor_cdr import JointStateReader, JointStateSample, read_imu
 from controller_pkg.ros.startup import EXIT_CONFIGURATION, start_node_process
 from controller_pkg.ros.visualization_publisher import (
     ESTIMATED_PREFIX,
@@ -146,6 +148,7 @@ class QpControllerNode(Node):
             ConstraintStateArray, "/controller/constraints", 10)
         self.pub_status = self.create_publisher(ControllerStatus, "/controller/status", 10)
         self.pub_base = self.create_publisher(Odometry, "/controller/estimated_base", 10)
+        self.base_bytes = conv.EstimatedBase()
         param = self.get_parameter
         self.tf = LinkTfPublisher(self, robot, param("tf.rate").value,
                                   param("tf.frame_prefix").value)
@@ -153,9 +156,13 @@ class QpControllerNode(Node):
             robot, self.controller.builder.constraints, self.controller.builder.contacts),
             param("markers.rate").value)
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.create_subscription(JointState, "/joint_states", self.on_joint_states, reliable)
+        # raw: the bytes are read by sensor_cdr (rclpy's conversion of these two messages
+        # costs about 75 us a cycle, on the path from the state to the command)
+        self.joint_state_reader = JointStateReader()
+        self.create_subscription(JointState, "/joint_states", self.on_joint_states, reliable,
+                                 raw=True)
         self.create_subscription(Imu, self.get_parameter("imu_topic").value, self.on_imu,
-                                 reliable)
+                                 reliable, raw=True)
         # deep queues: a timeline may send many stamped commands at once
         self.create_subscription(BoundCommand, "/controller/bounds", self.on_bound, 100)
         for name, task in self.tasks.items():
@@ -316,14 +323,15 @@ class QpControllerNode(Node):
         if line is not None:
             self.get_logger().warning(line)
 
-    def on_imu(self, msg: Imu):
+    def on_imu(self, data: bytes):
         """Keep the latest IMU reading (checked); run the cycle that waited for it."""
         try:
-            self.imu = conv.imu_reading(msg)
+            msg = read_imu(data)
+            self.imu = conv.imu_reading(msg.orientation_xyzw, msg.angular_velocity)
         except conv.MessageError as exc:
             self._warn(f"imu rejected: {exc}", "imu")
             return
-        self.imu_stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        self.imu_stamp = (msg.sec, msg.nanosec)
         pending = self.pending
         if pending is not None and self.imu_stamp >= _key(pending):
             self.pending = None
@@ -429,8 +437,13 @@ class QpControllerNode(Node):
             f"at t = {t:.3f} s")
 
     # -------------------------------------------------------------------------- control cycle
-    def on_joint_states(self, msg: JointState):
+    def on_joint_states(self, data: bytes):
         """Answer this state (same stamp): now, or once the IMU sample of its time arrives."""
+        try:
+            msg = self.joint_state_reader.read(data)
+        except conv.MessageError as exc:
+            self._warn(f"joint_states rejected: {exc}", "joint_states")
+            return
         key = _key(msg)
         previous = self.last_stamp
         verdict = self.stamps.classify(_ns(key))
@@ -470,11 +483,11 @@ class QpControllerNode(Node):
         self.pending, self.imu, self.imu_stamp = None, None, None
         self.last_stamp, self.last_answer = None, None
 
-    def _cycle(self, msg: JointState):
+    def _cycle(self, msg: JointStateSample):
         """One control cycle, answering this state (same stamp)."""
         t_start = time.perf_counter()
-        stamp = msg.header.stamp
-        key = (stamp.sec, stamp.nanosec)
+        key = _key(msg)
+        stamp = Time(sec=msg.sec, nanosec=msg.nanosec)
         if key == self.last_stamp:
             return  # answered already (the IMU sample came after the next state)
         self.last_stamp = key
@@ -507,7 +520,7 @@ class QpControllerNode(Node):
         self._answer(self.output.message(stamp, c.q, c.qd, c.tau))
         if self.options["publish_constraints"]:
             self.pub_constraints.publish(conv.constraint_states(stamp, result.constraints))
-        self.pub_base.publish(conv.estimated_base(stamp, result.state.q, result.state.v))
+        self.pub_base.publish(self.base_bytes.serialize(stamp, result.state.q, result.state.v))
         total = time.perf_counter() - t_start
         self._publish_visualization(stamp, result)
         if total > self.dt:
@@ -681,8 +694,8 @@ def _ns(key) -> int:
     return key[0] * 1_000_000_000 + key[1]
 
 
-def _key(msg) -> tuple[int, int]:
-    return (msg.header.stamp.sec, msg.header.stamp.nanosec)
+def _key(msg: JointStateSample) -> tuple[int, int]:
+    return (msg.sec, msg.nanosec)
 
 
 def main(args=None):
