@@ -1,11 +1,12 @@
 """Benchmark: the closed loop over DDS, sim_bridge and qp_controller as separate processes.
 
-Prints the lockstep real-time factor (sim seconds per wall second) and the state-to-command
-latency, median and p99: with ``--recorder`` from the bag (publish time of the command answering
-state k minus publish time of state k, both stamped by DDS at the writers: no observer in the
-path), otherwise as seen by a light observer process (raw subscriptions, stamps read from the
-bytes). Targets (issue 10): real-time factor >= 5 (2 processes), >= 3 with the recorder;
-latency p99 <= 1 ms.
+Prints the lockstep real-time factor (sim seconds per wall second), the CPU time (user +
+system) each process spends per control cycle (the machine's load moves it much less than wall
+time) and the state-to-command latency, median and p99: with ``--recorder`` from the bag
+(publish time of the command answering state k minus publish time of state k, both stamped by
+DDS at the writers: no observer in the path), otherwise as seen by a light observer process
+(raw subscriptions, stamps read from the bytes). Targets (issue 10): real-time factor >= 5
+(2 processes), >= 3 with the recorder; latency p99 <= 1 ms.
 
     python tests/bench/bench_closed_loop.py [--seconds 10] [--runs 3] [--recorder]
         [--no-viewer-topics]   # /tf and /controller/markers off, to see what they cost
@@ -66,13 +67,19 @@ def bag_latency(bag: str) -> np.ndarray:
     return np.array([1e-9 * (cmd[k] - t) for k, t in state.items() if k in cmd])
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a running process [s] (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def run_once(seconds: float, folder: str, recorder: bool = False, viewer: bool = True) -> dict:
     params = os.path.join(folder, "sim.yaml")
     with open(params, "w") as f:
         yaml.safe_dump({"sim_bridge": {"ros__parameters": {"mode": "lockstep"}}}, f)
     bag = os.path.join(folder, f"bag_{time.monotonic_ns()}")
     off = [] if viewer else ["-p", "tf.rate:=0.0", "-p", "markers.rate:=0.0"]
-    procs = []
+    procs, names = [], []
     if recorder:
         rec = os.path.join(folder, "rec.yaml")
         with open(rec, "w") as f:
@@ -82,6 +89,8 @@ def run_once(seconds: float, folder: str, recorder: bool = False, viewer: bool =
         procs.append(subprocess.Popen(
             [shutil.which("mcap_recorder"), "--ros-args", "--params-file", rec],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        names.append("recorder")
+    names += ["sim", "controller"]
     procs += [
         subprocess.Popen([shutil.which("sim_bridge"), "--ros-args", "--params-file", params,
                           *off[:2]], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
@@ -96,9 +105,13 @@ def run_once(seconds: float, folder: str, recorder: bool = False, viewer: bool =
         while node.sim_time < 1.5 and time.monotonic() < deadline:  # started and running
             ex.spin_once(timeout_sec=0.05)
         t0_wall, t0_sim = time.perf_counter(), node.sim_time
+        cpu0 = [cpu_seconds(p.pid) for p in procs]
         while node.sim_time < t0_sim + seconds and time.monotonic() < deadline + 20 * seconds:
             ex.spin_once(timeout_sec=0.05)
         wall, sim = time.perf_counter() - t0_wall, node.sim_time - t0_sim
+        cycles = max(sim / 0.005, 1.0)
+        cpu = {n: (cpu_seconds(p.pid) - c) / cycles for n, p, c in zip(names, procs, cpu0,
+                                                                       strict=True)}
     finally:
         for p in procs:
             p.send_signal(signal.SIGINT)
@@ -113,7 +126,7 @@ def run_once(seconds: float, folder: str, recorder: bool = False, viewer: bool =
         lat = bag_latency(bag)
     else:
         lat = np.array([node.cmd_t[k] - t for k, t in node.state_t.items() if k in node.cmd_t])
-    return {"rtf": sim / wall, "latency": lat}
+    return {"rtf": sim / wall, "latency": lat, "cpu": cpu}
 
 
 def main():
@@ -126,23 +139,27 @@ def main():
                         help="tf.rate and markers.rate 0 (no /tf, no /controller/markers)")
     args = parser.parse_args()
     rclpy.init()
-    rtfs, lats = [], []
+    rtfs, lats, cpus = [], [], []
     with tempfile.TemporaryDirectory() as folder:
         for i in range(args.runs):
             r = run_once(args.seconds, folder, args.recorder, not args.no_viewer_topics)
             rtfs.append(r["rtf"])
             lats.append(r["latency"])
+            cpus.append(r["cpu"])
             print(f"run {i}: real-time factor {r['rtf']:.2f}x, latency median "
                   f"{1e3 * np.median(r['latency']):.2f} ms, p99 "
                   f"{1e3 * np.percentile(r['latency'], 99):.2f} ms "
-                  f"({r['latency'].size} states)")
+                  f"({r['latency'].size} states); CPU per cycle "
+                  + ", ".join(f"{n} {1e6 * c:.0f} us" for n, c in r["cpu"].items()))
     allat = np.concatenate(lats)
     what = "3 processes with the recorder, latency from the bag" if args.recorder else \
         "2 processes, latency seen by an observer"
     print(f"closed loop over DDS ({what}, lockstep): real-time factor median "
           f"{np.median(rtfs):.2f}x (target >= {3 if args.recorder else 5}); state-to-command "
           f"latency median {1e3 * np.median(allat):.2f} ms, p99 "
-          f"{1e3 * np.percentile(allat, 99):.2f} ms (target p99 <= 1 ms)")
+          f"{1e3 * np.percentile(allat, 99):.2f} ms (target p99 <= 1 ms); CPU per cycle "
+          "(user + system, median of runs; less load-dependent than wall time) "
+          + ", ".join(f"{n} {1e6 * np.median([c[n] for c in cpus]):.0f} us" for n in cpus[0]))
     rclpy.try_shutdown()
 
 

@@ -29,6 +29,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--duration", type=float, default=5.0)
+    parser.add_argument("--rt-priority", type=int, default=None, help="SCHED_FIFO priority "
+                        "of sim_bridge and qp_controller in the real-time runs (0: normal "
+                        "scheduling; default: run_scenario's)")
     args = parser.parse_args()
     lockstep = dataclasses.replace(
         load_scenario("scenarios/iva_collision.yaml", "adaptive_gains"), duration=args.duration)
@@ -39,7 +42,7 @@ def main() -> None:
             _run(lockstep, Path(folder) / "lockstep")).metrics.rows if r.constraint == "elbows"}
         for k in range(args.runs):
             out = Path(folder) / f"realtime{k}"
-            bag = run_processes(realtime, out)
+            bag = run_processes(realtime, out, priority=args.rt_priority)
             c = sim_counters(bag)
             steps, m = int(c["steps"]), int(c["missed_deadlines"])
             missed.append(100.0 * m / max(steps, 1))

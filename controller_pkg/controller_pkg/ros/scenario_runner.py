@@ -38,6 +38,7 @@ from controller_pkg.errors import ConfigurationError
 from controller_pkg.qp.proxsuite_build import REPRODUCIBLE_ENV
 from controller_pkg.ros.executors import make_executor
 from controller_pkg.ros.mcap_recorder import recorder_subscribed
+from controller_pkg.ros.process_priority import DEFAULT_PRIORITY, make_realtime
 from controller_pkg.ros.stop_signals import StopSignals
 from controller_pkg.scenario import Scenario, load_scenario, node_parameters
 
@@ -387,10 +388,29 @@ def _stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout: float = 20.0):
 
 
 def run_processes(scenario: Scenario, out: Path, timeout: float | None = None,
-                  force: bool = False) -> Path:
-    """Play ``scenario`` with sim_bridge, qp_controller and mcap_recorder as processes."""
+                  force: bool = False, priority: int | None = None) -> Path:
+    """Play ``scenario`` with sim_bridge, qp_controller and mcap_recorder as processes.
+
+    Args:
+        scenario: the scenario.
+        out: the run folder.
+        timeout: wall time allowed for the scenario in [s] (None: from its duration).
+        force: replace the contents of a non-empty ``out``.
+        priority: SCHED_FIFO priority of sim_bridge and qp_controller
+            (:mod:`controller_pkg.ros.process_priority`); 0: normal scheduling; None: the
+            default in real time, 0 in lockstep.
+    """
+    if priority is None:
+        priority = DEFAULT_PRIORITY if scenario.sim.get("mode") == "realtime" else 0
     prep = prepare_output(scenario, out, force)
     files, logs = prep["files"], out / "logs"
+
+    def start_loop_process(name):
+        procs[name] = _start(cmd(name, name), logs / f"{name}.log", lockstep)
+        refused = make_realtime(procs[name].pid, priority) if priority else ""
+        if refused:
+            print(f"[run_scenario] {name}: {refused}; it runs at normal priority",
+                  file=sys.stderr)
 
     def cmd(exe, name):
         path = shutil.which(exe)
@@ -419,11 +439,9 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None,
         # the recorder first, subscribed to every topic, then the publishers
         _wait_for(executor, lambda: check_alive() or recorder_subscribed(player, topics), 60.0,
                   "mcap_recorder's subscriptions", stop=stop)
-        procs["sim_bridge"] = _start(cmd("sim_bridge", "sim_bridge"), logs / "sim_bridge.log",
-                                     lockstep)
+        start_loop_process("sim_bridge")
         set_paused(executor, player, True)
-        procs["qp_controller"] = _start(cmd("qp_controller", "qp_controller"),
-                                        logs / "qp_controller.log", lockstep)
+        start_loop_process("qp_controller")
         t0 = time.monotonic()
 
         def running():
@@ -481,6 +499,10 @@ def main(argv=None) -> int:
                         help="run every node in this process instead of separate processes")
     parser.add_argument("--realtime", action="store_true",
                         help="run the simulator paced by the wall clock instead of lockstep")
+    parser.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                        help="SCHED_FIFO priority (1-99) of sim_bridge and qp_controller; 0: "
+                        f"normal scheduling (default: {DEFAULT_PRIORITY} with --realtime, "
+                        "0 in lockstep; refused without the privilege, then said)")
     parser.add_argument("--no-analysis", action="store_true", help="record only")
     args = parser.parse_args(argv if argv is not None else rclpy.utilities.remove_ros_args()[1:])
     try:
@@ -491,7 +513,14 @@ def main(argv=None) -> int:
     if args.realtime:
         scenario = Scenario(**{**scenario.__dict__, "sim": {**scenario.sim, "mode": "realtime"}})
     out = Path(args.out or f"runs/{scenario.name}_{scenario.formulation}")
-    run = run_in_process if args.in_process else run_processes
+    if args.rt_priority is not None and not 0 <= args.rt_priority <= 99:
+        print(f"run_scenario: --rt-priority {args.rt_priority} is not in 0-99", file=sys.stderr)
+        return EXIT_USAGE
+    if args.in_process:
+        run = run_in_process
+    else:
+        def run(scenario, out, force):
+            return run_processes(scenario, out, force=force, priority=args.rt_priority)
     try:
         run(scenario, out, force=args.force)  # checks the folder before starting anything
     except FileExistsError as exc:
