@@ -2,14 +2,18 @@
 
 sim_bridge, qp_controller, mcap_recorder and the scenario player run as processes on this
 2-core machine. Asserted, whatever the machine's load: the simulator keeps wall-clock pace
-(its /diagnostics in the bag), the constraint holds (ground truth), no QP fails. The timing
-figures of issue 10 (missed deadlines < 0.5 %, RMS and high-frequency RMS hdd within 20 % of
-lockstep) are printed here and by tests/bench/bench_realtime_iva.py, not asserted: speed
-targets live in benchmarks. Measured over 8 runs: 0-8 % missed, RMS hdd 1.6-3.4x and HF RMS
-1.8-7.1x lockstep's (late commands jolt the servos; targets not met).
+(its /diagnostics in the bag), the constraint holds (ground truth), no QP fails.
+
+sim_bridge and qp_controller run under SCHED_FIFO (controller_pkg.ros.process_priority). Where
+that is granted (root, CAP_SYS_NICE or an rtprio limit), the loop must keep its deadlines and its
+smoothness: missed deadlines < 2 % and RMS / HF RMS hdd within 2x lockstep's (issue 10's
+targets are < 0.5 % and 1.2x; measured 0-0.08 % and 0.94-1.02x at load 6.5 on 2 cores, and
+without the priority 35-52 % and 10x / 40x, so the margins hold on a loaded machine and still
+catch a loop that lost its priority). tests/bench/bench_realtime_iva.py prints the figures.
 """
 
 import dataclasses
+import os
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import deserialize_message
@@ -28,6 +32,16 @@ def sim_counters(bag) -> dict:
             if "sim_bridge" in status.name or status.hardware_id == "sim_bridge":
                 last = {kv.key: kv.value for kv in status.values}
     return last
+
+
+def realtime_granted() -> bool:
+    """Whether this process may set SCHED_FIFO (tried on itself, then undone)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+    except (OSError, AttributeError):
+        return False
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    return True
 
 
 def test_realtime_iva_keeps_its_deadlines_and_its_smoothness(tmp_path):
@@ -60,4 +74,8 @@ def test_realtime_iva_keeps_its_deadlines_and_its_smoothness(tmp_path):
         # the elbows take to reach h_d depends on the deadlines missed on the way)
         assert base.time_active > 1.0 and r.time_active > 0.5
         assert r.max_violation <= 5e-4 and base.max_violation <= 5e-4
+        if realtime_granted():
+            assert r.rms_hdd < 2.0 * base.rms_hdd and r.rms_hdd_hf < 2.0 * base.rms_hdd_hf
     assert rt.metrics.qp_failures == 0
+    if realtime_granted():
+        assert missed < 0.02 * steps
