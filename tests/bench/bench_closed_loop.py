@@ -10,6 +10,7 @@ DDS at the writers: no observer in the path), otherwise as seen by a light obser
 
     python tests/bench/bench_closed_loop.py [--seconds 10] [--runs 3] [--recorder]
         [--no-viewer-topics]   # /tf and /controller/markers off, to see what they cost
+        [--rt-priority 50]     # sim_bridge and qp_controller under SCHED_FIFO
 """
 
 import argparse
@@ -30,6 +31,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+
+from controller_pkg.ros.process_priority import make_realtime
 
 
 class Observer(Node):
@@ -73,7 +76,8 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def run_once(seconds: float, folder: str, recorder: bool = False, viewer: bool = True) -> dict:
+def run_once(seconds: float, folder: str, recorder: bool = False, viewer: bool = True,
+             priority: int = 0) -> dict:
     params = os.path.join(folder, "sim.yaml")
     with open(params, "w") as f:
         yaml.safe_dump({"sim_bridge": {"ros__parameters": {"mode": "lockstep"}}}, f)
@@ -97,6 +101,10 @@ def run_once(seconds: float, folder: str, recorder: bool = False, viewer: bool =
         subprocess.Popen([shutil.which("qp_controller"), "--ros-args", *off],
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
     ]
+    for p in procs[-2:] if priority else ():  # sim_bridge and qp_controller
+        refused = make_realtime(p.pid, priority)
+        if refused:
+            print(f"{refused}: normal priority")
     node = Observer(latency=not recorder)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
@@ -137,12 +145,20 @@ def main():
                         help="also run mcap_recorder; latency from the bag's publish times")
     parser.add_argument("--no-viewer-topics", action="store_true",
                         help="tf.rate and markers.rate 0 (no /tf, no /controller/markers)")
+    parser.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                        help="run sim_bridge and qp_controller under SCHED_FIFO N (as "
+                        "run_scenario does in real time): the loop's speed without the "
+                        "machine's other load; 0: normal scheduling. Not with --recorder: a "
+                        "lockstep loop under SCHED_FIFO never sleeps and starves it")
     args = parser.parse_args()
+    if args.rt_priority and args.recorder:
+        parser.error("--rt-priority with --recorder: the loop would starve the recorder")
     rclpy.init()
     rtfs, lats, cpus = [], [], []
     with tempfile.TemporaryDirectory() as folder:
         for i in range(args.runs):
-            r = run_once(args.seconds, folder, args.recorder, not args.no_viewer_topics)
+            r = run_once(args.seconds, folder, args.recorder, not args.no_viewer_topics,
+                         args.rt_priority)
             rtfs.append(r["rtf"])
             lats.append(r["latency"])
             cpus.append(r["cpu"])

@@ -6,10 +6,10 @@ sim_bridge, qp_controller, mcap_recorder and the scenario player run as processe
 
 sim_bridge and qp_controller run under SCHED_FIFO (controller_pkg.ros.process_priority). Where
 that is granted (root, CAP_SYS_NICE or an rtprio limit), the loop must keep its deadlines and its
-smoothness: missed deadlines < 2 % and RMS / HF RMS hdd within 2x lockstep's (issue 10's
-targets are < 0.5 % and 1.2x; measured 0-0.08 % and 0.94-1.02x at load 6.5 on 2 cores, and
-without the priority 35-52 % and 10x / 40x, so the margins hold on a loaded machine and still
-catch a loop that lost its priority). tests/bench/bench_realtime_iva.py prints the figures.
+smoothness: missed deadlines < 2 %, RMS hdd within 1.5x and HF RMS hdd within 3x
+lockstep's (issue 10's targets are < 0.5 % and 1.2x; measured at load 6-8 on 2 cores 0-0.25 %
+missed, RMS 1.00-1.07x, HF 0.94-1.93x, and without the priority 35-52 % missed, RMS 10x, HF
+40x: the margins hold on a loaded machine and still catch a loop that lost its priority). tests/bench/bench_realtime_iva.py prints the figures.
 """
 
 import dataclasses
@@ -75,7 +75,7 @@ def test_realtime_iva_keeps_its_deadlines_and_its_smoothness(tmp_path):
         assert base.time_active > 1.0 and r.time_active > 0.5
         assert r.max_violation <= 5e-4 and base.max_violation <= 5e-4
         if realtime_granted():
-            assert r.rms_hdd < 2.0 * base.rms_hdd and r.rms_hdd_hf < 2.0 * base.rms_hdd_hf
+            assert r.rms_hdd < 1.5 * base.rms_hdd and r.rms_hdd_hf < 3.0 * base.rms_hdd_hf
     assert rt.metrics.qp_failures == 0
     if realtime_granted():
         assert missed < 0.02 * steps
