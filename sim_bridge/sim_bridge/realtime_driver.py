@@ -8,14 +8,22 @@ State k is published at the deadline of period k-1; the command answering it (st
   lockstep (zero-order hold of q*, qd*), bit-identical physics, and state k+1 is published.
 - **Late**: from :math:`d_k` the period's physics steps (``physics_rate / control_rate`` of
   them) are done one by one, step j at :math:`d_k + j h` (h the physics step), each under the
-  latest command extrapolated as a servo driver interpolates,
+  latest command, extrapolated period by period along its qd* as lockstep would have applied
+  the commands it predicts,
 
-  .. math:: u_j = q^* + \dot q^* (s_j - t^*) \quad\text{while } s_j - t^* < \tau_{max},
-            \qquad u_j = q^*,\ \dot q^* = 0 \text{ after}
+  .. math:: u = q^* + \dot q^* (t_k - t^*) \quad\text{while } t_k - t^* < \tau_{max},
+            \qquad u = q^*,\ \dot q^* = 0 \text{ after}
 
-  (:math:`s_j` the sim time of step j, :math:`t^*` the command's nominal application time: the
-  stamp of the state it answers). When the late answer arrives, the remaining steps are done at
-  once under it and state k+1 is published; the answer counts as a late command. When it has not
+  (:math:`t_k` the stamp of the state whose period is under way, :math:`t^*` the command's
+  nominal application time: the stamp of the state it answers). Within one period the
+  reference is held, as on time (zero-order hold): the held command k-1 stands in for command k
+  as :math:`q^*_{k-1} + \dot q^*_{k-1} T`, and the late answer k, once in, applies as
+  :math:`q^*_k` itself for the rest of its period, so a late answer moves the physics away from
+  lockstep's only by the error of that prediction over the steps it was late (a continuous ramp
+  :math:`q^* + \dot q^* (s_j - t^*)` ran up to one period ahead of lockstep's reference: the
+  high-frequency chattering of late periods). When the late answer arrives, the remaining
+  steps are done at once under it and state k+1 is published; the answer counts as a late
+  command. When it has not
   arrived ``late_wait`` after :math:`d_k`, the rest of the period is done under the held command
   and it is a missed deadline (an answer arriving later still applies, extrapolated from its
   stamp). State publication is delayed by the wait only; the next deadline stays
@@ -173,8 +181,8 @@ class RealtimeDriver(Driver):
             Positions in [rad] and velocities in [rad/s], shape (n,) each.
         """
         sim = self.sim
-        tau = sim.substep_time - self._anchor
-        live = tau < self.max_extrapolation
+        tau = np.maximum(sim.time - self._anchor, 0.0)  # whole periods: held within one
+        live = tau < self.max_extrapolation - 1e-9
         qd = np.where(live, sim.command_velocity, 0.0)
         q = sim.command_position + qd * tau
         return np.clip(q, sim.guard.q_min, sim.guard.q_max), qd

@@ -1,6 +1,7 @@
 """The real-time driver on a fake wall clock (no ROS, no thread): on-time answers give the
-lockstep physics, a late answer acts from the next physics step with qd* extrapolation, missed
-answers and stalls keep the absolute schedule, counters say what happened."""
+lockstep physics, a late answer acts from the next physics step (the held command extrapolated
+period by period along its qd* until then), missed answers and stalls keep the absolute
+schedule, counters say what happened."""
 
 import numpy as np
 import pytest
@@ -112,7 +113,7 @@ def test_on_time_answers_give_the_lockstep_physics_on_the_schedule(robot, gains)
         pytest.approx(1.0)
 
 
-def test_a_late_answer_acts_from_the_next_physics_step_extrapolated(robot, gains):
+def test_a_late_answer_acts_from_the_next_physics_step_held_within_its_period(robot, gains):
     rig = Rig(robot, gains)
     for k in range(5):
         rig.answer(*_motion(rig.sim, k), at=rig.deadline(k) - T + 0.001)
@@ -130,11 +131,11 @@ def test_a_late_answer_acts_from_the_next_physics_step_extrapolated(robot, gains
     assert len(steps) == 5
     for j, (s, q, qd) in enumerate(steps):
         assert s == pytest.approx(t5 + j * H)
-        if j < 3:  # before the answer: command 4 extrapolated along its qd* from its stamp
-            np.testing.assert_allclose(q, q4 + qd4 * (s - t4), atol=1e-12)
+        if j < 3:  # before the answer: command 4 extrapolated one period along its qd*
+            np.testing.assert_allclose(q, q4 + qd4 * (t5 - t4), atol=1e-12)
             np.testing.assert_allclose(qd, qd4)
-        else:  # from the step after its arrival: command 5 extrapolated from its stamp
-            np.testing.assert_allclose(q, q5 + qd5 * (s - t5), atol=1e-12)
+        else:  # from the step after its arrival: command 5, as lockstep holds it
+            np.testing.assert_allclose(q, q5, atol=1e-12)
             np.testing.assert_allclose(qd, qd5)
     # state 6 goes out when the late answer is in, not a period later; the schedule holds
     assert rig.published[-1][0] == 6 and rig.published[-1][2] == pytest.approx(
@@ -143,6 +144,34 @@ def test_a_late_answer_acts_from_the_next_physics_step_extrapolated(robot, gains
     rig.answer(*_motion(rig.sim, 6), at=rig.deadline(6) - 0.001)
     rig.run_to(rig.deadline(6))
     assert len(rig.steps) == 5 and rig.driver.counters.late_commands == 1  # on time again
+
+
+def test_late_answers_on_a_line_give_the_lockstep_physics(robot, gains):
+    """Commands whose qd* predicts the next one exactly (a joint moving at constant speed):
+    late answers then apply as lockstep applies them, to rounding."""
+    rig = Rig(robot, gains)
+    lock = _sim(robot, gains)
+    j, v = 15, 0.4  # left shoulder at 0.4 rad/s
+
+    def line(k):
+        q, qd = rig.sim.q_initial.copy(), np.zeros(rig.sim.n)
+        q[j] += v * T * (k + 1)
+        qd[j] = v
+        return q, qd
+
+    late = {5: 0.0025, 6: 0.0035, 12: 0.0015, 20: 0.0030}
+    for k in range(30):
+        q, qd = line(k)
+        at = rig.deadline(k) + late[k] if k in late else rig.deadline(k) - T + 0.001
+        rig.answer(q, qd, at=at)
+        lock.set_command(q, qd)
+        lock.advance()
+        rig.run_to(rig.deadline(k))
+    assert rig.driver.counters.late_commands == len(late)
+    assert rig.driver.counters.missed_deadlines == 0
+    assert len(rig.steps) == 5 * len(late)  # those periods were done step by step
+    np.testing.assert_allclose(rig.sim.data.qpos, lock.data.qpos, atol=1e-9)
+    np.testing.assert_allclose(rig.sim.data.qvel, lock.data.qvel, atol=1e-7)
 
 
 def test_an_answer_that_never_comes_is_missed_and_applies_when_it_does(robot, gains):
@@ -161,7 +190,7 @@ def test_an_answer_that_never_comes_is_missed_and_applies_when_it_does(robot, ga
     assert c.late_commands == 1 and c.stale_commands == 0
     rig.run_to(rig.deadline(4) + 0.0015)  # state 4 unanswered: command 3 extrapolated
     s, q, qd = rig.steps[-1]
-    np.testing.assert_allclose(q, q3 + qd3 * (s - t3), atol=1e-12)
+    np.testing.assert_allclose(q, q3 + qd3 * T, atol=1e-12)  # one period after its own
     np.testing.assert_allclose(qd, qd3)
 
 
@@ -174,7 +203,7 @@ def test_a_dead_controller_is_extrapolated_then_held_without_velocity(robot, gai
     rig.run_to(rig.deadline(8))
     assert rig.driver.counters.missed_deadlines == 5  # periods 3-7; 8 is under way
     for s, q, qd in rig.steps:
-        tau = s - t2
+        tau = T * np.floor((s - t2) / T + 1e-6)  # whole periods since its own
         if tau < 0.01 - 1e-9:
             np.testing.assert_allclose(q, q2 + qd2 * tau, atol=1e-12)
         else:
