@@ -4,12 +4,13 @@ sim_bridge, qp_controller, mcap_recorder and the scenario player run as processe
 2-core machine. Asserted, whatever the machine's load: the simulator keeps wall-clock pace
 (its /diagnostics in the bag), the constraint holds (ground truth), no QP fails.
 
-sim_bridge and qp_controller run under SCHED_FIFO (controller_pkg.ros.process_priority). Where
-that is granted (root, CAP_SYS_NICE or an rtprio limit), the loop must keep its deadlines and its
-smoothness: missed deadlines < 2 %, RMS hdd within 1.5x and HF RMS hdd within 3x
-lockstep's (issue 10's targets are < 0.5 % and 1.2x; measured at load 6-8 on 2 cores 0-0.25 %
-missed, RMS 1.00-1.07x, HF 0.94-1.93x, and without the priority 35-52 % missed, RMS 10x, HF
-40x: the margins hold on a loaded machine and still catch a loop that lost its priority). tests/bench/bench_realtime_iva.py prints the figures.
+sim_bridge and qp_controller run under SCHED_FIFO (controller_pkg.ros.process_priority).
+Where that is granted (root, CAP_SYS_NICE or an rtprio limit), the loop must keep its deadlines
+and its smoothness: missed deadlines < 2 %, RMS hdd within 1.5x and HF RMS hdd within 3x
+lockstep's (issue 10's targets are < 0.5 % and 1.2x; measured at load 6-8 on 2 cores: 0-0.25 %
+missed, RMS 1.00-1.07x, HF 0.94-1.93x; without the priority 35-52 % missed, RMS 10x, HF 40x:
+the margins hold on a loaded machine and still catch a loop that lost its priority).
+tests/bench/bench_realtime_iva.py prints the figures.
 """
 
 import dataclasses

@@ -180,7 +180,7 @@ def test_an_answer_that_never_comes_is_missed_and_applies_when_it_does(robot, ga
         rig.answer(*_motion(rig.sim, k), at=rig.deadline(k) - T + 0.001)
     rig.run_to(rig.deadline(2))  # state 3 pending
     q3, qd3 = _motion(rig.sim, 3)
-    stamp3, t3 = rig.sim.time_ns, rig.sim.time
+    stamp3 = rig.sim.time_ns
     rig.run_to(rig.deadline(3) + 0.0045)  # no answer within the wait
     c = rig.driver.counters
     assert c.missed_deadlines == 1 and c.late_commands == 0 and c.steps == 4
