@@ -168,6 +168,9 @@ def main():
                   f"({r['latency'].size} states); CPU per cycle "
                   + ", ".join(f"{n} {1e6 * c:.0f} us" for n, c in r["cpu"].items()))
     allat = np.concatenate(lats)
+    if args.rt_priority:
+        print("(under --rt-priority the observer, at normal priority, reads states and commands "
+              "late and together: its latency figures mean nothing)")
     what = "3 processes with the recorder, latency from the bag" if args.recorder else \
         "2 processes, latency seen by an observer"
     print(f"closed loop over DDS ({what}, lockstep): real-time factor median "
