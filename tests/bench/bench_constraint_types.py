@@ -173,10 +173,12 @@ class RecordingSolver:
         self.inner, self.keep = inner, keep
         self.problems = []
         self.shape = None
+        self.last = None
 
     def solve(self, problem):
         """Note (and maybe keep) the problem, then solve it with the wrapped solver."""
         self.shape = problem.shape
+        self.last = problem  # the builder's arrays: valid until the next build
         if self.keep:
             self.problems.append(problem.copy())
         return self.inner.solve(problem)
@@ -236,77 +238,89 @@ def closed_loop(robot: RobotModel, sc: Scene, case: Case, steps: int, inputs=Non
     return out
 
 
-def kinematics_floor(robot: RobotModel, qs, vs) -> np.ndarray:
-    """Per-state time [s] of the Pinocchio calls that fill what the QP reads.
+def time_kinematics(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> float:
+    """Time [s] of the Pinocchio calls that fill what the QP reads, at one state (q, v).
 
     Placements, joint Jacobians and their time variation, velocities and accelerations at
     vdot = 0, frame placements, M, nle, CoM with its velocity, drift and Jacobian: one
     ``computeAllTerms`` plus the Jacobians' time variation, the frames and the CoM drift.
     """
+    t0 = time.perf_counter()
+    pin.computeAllTerms(model, data, q, v)
+    pin.computeJointJacobiansTimeVariation(model, data, q, v)
+    pin.updateFramePlacements(model, data)
+    pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
+    return time.perf_counter() - t0
+
+
+def kinematics_floor(robot: RobotModel, qs, vs) -> np.ndarray:
+    """Per-state times [s] of :func:`time_kinematics` on the states (qs, vs)."""
     model, data = robot.model, robot.model.createData()
-    times = np.empty(len(qs))
-    perf = time.perf_counter
-    acc = pin.KinematicLevel.ACCELERATION
-    for k, (q, v) in enumerate(zip(qs, vs, strict=True)):
-        t0 = perf()
-        pin.computeAllTerms(model, data, q, v)
-        pin.computeJointJacobiansTimeVariation(model, data, q, v)
-        pin.updateFramePlacements(model, data)
-        pin.centerOfMass(model, data, acc, False)
-        times[k] = perf() - t0
-    return times
+    return np.array([time_kinematics(model, data, q, v) for q, v in zip(qs, vs, strict=True)])
+
+
+class FloorSolver:
+    """ProxQP alone, problem after problem: ``update`` + ``solve`` of one dense QP.
+
+    Initialised on the first problem (and again when the shape changes or a solve fails),
+    then updated; iteration caps and initial guess as the controller's (``max_iter_in``
+    None: ProxSuite's default). With ``explicit_warm_start`` the previous (x, y, z) is passed
+    to ``solve`` (the ``WARM_START`` guess); ``update_preconditioner`` is passed to
+    ``update``.
+    """
+
+    def __init__(self, max_iter: int, eps_abs: float, max_iter_in: int | None = None,
+                 guess=proxsuite.proxqp.InitialGuess.COLD_START_WITH_PREVIOUS_RESULT,
+                 backend=proxsuite.proxqp.dense.DenseBackend.PrimalDualLDLT,
+                 explicit_warm_start: bool = False, update_preconditioner: bool = False):
+        self.max_iter, self.eps_abs, self.max_iter_in = max_iter, eps_abs, max_iter_in
+        self.guess, self.backend = guess, backend
+        self.explicit_warm_start = explicit_warm_start
+        self.update_preconditioner = update_preconditioner
+        self.failures = 0
+        self._qp, self._shape, self._prev = None, None, None
+
+    def solve(self, p) -> tuple[float, int, np.ndarray]:
+        """(time [s], iterations, x) of one problem ``p`` (a QpProblem)."""
+        t0 = time.perf_counter()
+        qp = self._qp
+        if qp is None or p.shape != self._shape:
+            qp = self._qp = proxsuite.proxqp.dense.QP(*p.shape, dense_backend=self.backend)
+            qp.settings.eps_abs, qp.settings.eps_rel = self.eps_abs, 0.0
+            qp.settings.max_iter, qp.settings.verbose = self.max_iter, False
+            if self.max_iter_in is not None:
+                qp.settings.max_iter_in = self.max_iter_in
+            qp.settings.initial_guess = self.guess
+            qp.init(p.H, p.g, p.A, p.b, p.C, p.l, p.u)
+            self._shape = p.shape
+        else:
+            qp.update(p.H, p.g, p.A, p.b, p.C, p.l, p.u,
+                      update_preconditioner=self.update_preconditioner)
+        if self.explicit_warm_start and self._prev is not None:
+            qp.solve(*self._prev)
+        else:
+            qp.solve()
+        elapsed = time.perf_counter() - t0
+        res = qp.results
+        if res.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+            self.failures += 1
+            self._qp, self._prev = None, None
+        else:
+            self._prev = (res.x.copy(), res.y.copy(), res.z.copy())
+        return elapsed, int(res.info.iter), res.x.copy()
 
 
 def solve_floor(problems, max_iter: int, eps_abs: float, max_iter_in: int | None = None,
-                guess=proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT,
-                backend=proxsuite.proxqp.dense.DenseBackend.PrimalDualLDLT,
-                explicit_warm_start: bool = False, update_preconditioner: bool = False) -> dict:
-    """ProxQP alone on a sequence of problems: per-problem ``update`` + ``solve`` times [s].
-
-    One dense QP, initialised on the first problem (and again when the shape changes or a
-    solve fails), then updated; iteration caps as the controller's (``max_iter_in`` None:
-    ProxSuite's default). With ``explicit_warm_start`` the previous (x, y, z) is passed
-    to ``solve`` (the ``WARM_START`` guess); ``update_preconditioner`` is passed to ``update``.
+                **options) -> dict:
+    """:class:`FloorSolver` (``options``: its keywords) on a sequence of problems.
 
     Returns:
-        dict: ``time`` (N,), ``iterations`` (N,), ``failures``, ``x`` (N, n).
+        dict: ``time`` (N,) [s], ``iterations`` (N,), ``failures``, ``x`` (N, n).
     """
-    qp, shape = None, None
-    n = len(problems)
-    times, iters = np.empty(n), np.empty(n, dtype=int)
-    xs = []
-    failures = 0
-    solved = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
-    prev = None
-    perf = time.perf_counter
-    for k, p in enumerate(problems):
-        t0 = perf()
-        if qp is None or p.shape != shape:
-            qp = proxsuite.proxqp.dense.QP(*p.shape, dense_backend=backend)
-            qp.settings.eps_abs, qp.settings.eps_rel = eps_abs, 0.0
-            qp.settings.max_iter, qp.settings.verbose = max_iter, False
-            if max_iter_in is not None:
-                qp.settings.max_iter_in = max_iter_in
-            qp.settings.initial_guess = guess
-            qp.init(p.H, p.g, p.A, p.b, p.C, p.l, p.u)
-            shape = p.shape
-        else:
-            qp.update(p.H, p.g, p.A, p.b, p.C, p.l, p.u,
-                      update_preconditioner=update_preconditioner)
-        if explicit_warm_start and prev is not None:
-            qp.solve(*prev)
-        else:
-            qp.solve()
-        times[k] = perf() - t0
-        res = qp.results
-        iters[k] = res.info.iter
-        xs.append(res.x.copy())
-        if res.info.status != solved:
-            failures += 1
-            qp, prev = None, None
-        else:
-            prev = (res.x.copy(), res.y.copy(), res.z.copy())
-    return {"time": times, "iterations": iters, "failures": failures, "x": np.asarray(xs)}
+    solver = FloorSolver(max_iter, eps_abs, max_iter_in, **options)
+    times, iters, xs = zip(*(solver.solve(p) for p in problems), strict=True)
+    return {"time": np.array(times), "iterations": np.array(iters, dtype=int),
+            "failures": solver.failures, "x": np.asarray(xs)}
 
 
 def run_case(robot: RobotModel, sc: Scene, case: Case, steps: int, floor: bool,

@@ -3,21 +3,34 @@
 A kinematic closed loop (the command's vdot integrated as the next state, IMU and encoders made
 from it) with posture and right-hand tasks and the constraints of the paper's experiments:
 collision distances waist/torso - elbows, CoM polygon, joint position limits of every joint,
-relative velocity waist - elbows. Prints median and p99 of each phase over the steps.
+relative velocity waist - elbows. Prints median and p99 of each phase over the steps, and
+the step's floor: after each step, Pinocchio alone (``time_kinematics``) at its estimated state
+and ProxQP alone (a second dense QP with the controller's settings, ``update`` + ``solve``) on
+the problem the step just solved, so both sides see the same states and machine load;
+``step / floor`` is the step's median over the sum of the two medians (target <= 2).
 """
 
 import argparse
+import os
 import sys
 import time
 
 import numpy as np
 import pinocchio as pin
 
-from controller_pkg.config import build_controller
-from controller_pkg.kinematics import next_stamp
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from bench_constraint_types import (  # noqa: E402 - the benchmark's own folder
+    FloorSolver,
+    RecordingSolver,
+    time_kinematics,
+)
+
+from controller_pkg.config import build_controller  # noqa: E402
+from controller_pkg.kinematics import next_stamp  # noqa: E402
 
 PAIRS = [["WAIST_R_S", "L_ELBOW_P_S"], ["WAIST_R_S", "R_ELBOW_P_S"]]
 PHASES = ("estimate", "kinematics", "assembly", "solve", "total")
+FLOORS = ("floor_kinematics", "floor_solve")
 
 
 def config(eliminate_torque: bool, formulation: str) -> dict:
@@ -65,13 +78,17 @@ def run(steps: int, eliminate_torque: bool, formulation: str) -> dict:
     """Step the controller ``steps`` times; phase durations in [ms], shape (steps,) each."""
     robot, cfg = config(eliminate_torque, formulation)
     ctl = build_controller(cfg, robot)
+    recorder = ctl.solver = RecordingSolver(ctl.solver, keep=False)
+    hard = recorder.inner.hard
+    floor_qp = FloorSolver(hard.max_iter, hard.eps_abs, hard.max_iter_in)
     model, data = robot.model, robot.model.createData()
+    floor_data = model.createData()
     q, v = standing_state(robot, ctl)
     pin.framesForwardKinematics(model, data, q)
     hand = data.oMf[robot.frame_id("r_wrist")].translation.copy()
     ctl.builder.tasks[1].set_target(hand + np.array([0.25, -0.15, 0.1]))
     dt = ctl.dt
-    times = {p: [] for p in PHASES}
+    times = {p: [] for p in PHASES + FLOORS}
     failures = 0
     for k in range(steps):
         try:
@@ -82,6 +99,9 @@ def run(steps: int, eliminate_torque: bool, formulation: str) -> dict:
             continue
         for p in PHASES:
             times[p].append(getattr(res.times, p) * 1e3)
+        times["floor_kinematics"].append(
+            time_kinematics(model, floor_data, res.state.q, res.state.v) * 1e3)
+        times["floor_solve"].append(floor_qp.solve(recorder.last)[0] * 1e3)
         vdot = res.vdot
         q = pin.integrate(model, q, v * dt + 0.5 * vdot * dt * dt)
         v = v + vdot * dt
@@ -118,9 +138,12 @@ def main() -> None:
           f"{'tau in x' if args.full else 'tau eliminated'}, {args.formulation}; "
           f"{out['failures']} QP failures, {out['active']} rows active at the end; "
           f"wall {time.perf_counter() - t0:.1f} s")
-    print(f"{'phase':<12}{'median ms':>10}{'p99 ms':>10}")
-    for p in PHASES:
-        print(f"{p:<12}{np.median(out[p]):>10.3f}{np.percentile(out[p], 99):>10.3f}")
+    print(f"{'phase':<18}{'median ms':>10}{'p99 ms':>10}")
+    for p in PHASES + FLOORS:
+        print(f"{p:<18}{np.median(out[p]):>10.3f}{np.percentile(out[p], 99):>10.3f}")
+    floor = np.median(out["floor_kinematics"]) + np.median(out["floor_solve"])
+    print(f"step / floor {np.median(out['total']) / floor:.2f} (floor {floor:.3f} ms: Pinocchio "
+          f"+ ProxQP alone, medians; target <= 2); load {os.getloadavg()[0]:.2f}")
     print("geometry evaluate, median ms (part of assembly): " + ", ".join(
         f"{k} {v:.3f}" for k, v in out["geometries"].items()))
 

@@ -47,7 +47,9 @@ DEFAULT_CASES = (
 IG = proxsuite.proxqp.InitialGuess
 BE = proxsuite.proxqp.dense.DenseBackend
 VARIANTS = (
-    ("WARM_START_WITH_PREVIOUS_RESULT, PrimalDualLDLT (ours)",
+    ("COLD_START_WITH_PREVIOUS_RESULT (ours)",
+     {"guess": IG.COLD_START_WITH_PREVIOUS_RESULT, "backend": BE.PrimalDualLDLT}),
+    ("WARM_START_WITH_PREVIOUS_RESULT, PrimalDualLDLT",
      {"guess": IG.WARM_START_WITH_PREVIOUS_RESULT, "backend": BE.PrimalDualLDLT}),
     ("  same, preconditioner updated each cycle",
      {"guess": IG.WARM_START_WITH_PREVIOUS_RESULT, "backend": BE.PrimalDualLDLT,
@@ -58,8 +60,6 @@ VARIANTS = (
      {"guess": IG.EQUALITY_CONSTRAINED_INITIAL_GUESS, "backend": BE.PrimalDualLDLT}),
     ("NO_INITIAL_GUESS",
      {"guess": IG.NO_INITIAL_GUESS, "backend": BE.PrimalDualLDLT}),
-    ("COLD_START_WITH_PREVIOUS_RESULT",
-     {"guess": IG.COLD_START_WITH_PREVIOUS_RESULT, "backend": BE.PrimalDualLDLT}),
     ("WARM_START_WITH_PREVIOUS_RESULT, PrimalLDLT",
      {"guess": IG.WARM_START_WITH_PREVIOUS_RESULT, "backend": BE.PrimalLDLT}),
     ("EQUALITY_CONSTRAINED_INITIAL_GUESS, PrimalLDLT",
