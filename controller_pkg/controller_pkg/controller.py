@@ -2,7 +2,7 @@
 
 import time
 from dataclasses import dataclass, field
-from functools import cached_property, partial
+from functools import cached_property
 
 import numpy as np
 
@@ -128,7 +128,7 @@ class StepResult:
     outliers: np.ndarray
     guard: tuple[str, ...]
     relaxation: np.ndarray | None
-    #: (static part per constraint, that cycle's (rows, formulation rows), row slices), for
+    #: (the constraint pairs, that cycle's (rows, formulation rows), row slices), for
     #: `constraints`
     _records: tuple = field(repr=False, compare=False)
 
@@ -146,16 +146,16 @@ class StepResult:
     @cached_property
     def constraints(self) -> tuple[ConstraintState, ...]:
         """State of every constraint, built on first access (most cycles publish none)."""
-        static, evaluated, slices = self._records
+        pairs, evaluated, slices = self._records
         relaxation = self.relaxation
         return tuple(
-            ConstraintState(name, geometry, formulation, rows.kind.value, rows.row_names,
-                            frows.active, rows.h, rows.hd, rows.value, rows.bound,
-                            rows.bound_rate, frows.kp, frows.kv, margin(rows.h.size),
+            ConstraintState(p.name, p.geometry.geometry_name, p.formulation.formulation_name,
+                            rows.kind.value, rows.row_names, frows.active, rows.h, rows.hd,
+                            rows.value, rows.bound, rows.bound_rate, frows.kp, frows.kv,
+                            _margin(p.formulation, rows.h.size),
                             np.zeros(rows.h.size) if relaxation is None
                             else relaxation[block])
-            for (name, geometry, formulation, margin), (rows, frows), block in zip(
-                static, evaluated, slices, strict=True)
+            for p, (rows, frows), block in zip(pairs, evaluated, slices, strict=True)
         )
 
 
@@ -306,15 +306,11 @@ class Controller:
         self._resync, self._started = False, True
         command = JointCommand(self.robot.joint_names, q_cmd.copy(), qd_cmd.copy(), tau.copy())
         self._last = command
-        # the ConstraintState records are built only when read (StepResult.constraints)
-        static = tuple(
-            (p.name, p.geometry.geometry_name, p.formulation.formulation_name,
-             partial(_margin, p.formulation))
-            for p in self.builder.constraints
-        )
         t5 = time.perf_counter()
         times = PhaseTimes(t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t0)
         return StepResult(float(t), command, times, sol.status, sol.iterations,
                           state, vdot.copy(), forces.copy(), resync, gated.outliers,
                           guarded.activated, sol.relaxation,
-                          (static, problem.constraint_rows, self._constraint_slices))
+                          # the ConstraintState records are built only when read
+                          (tuple(self.builder.constraints), problem.constraint_rows,
+                           self._constraint_slices))

@@ -31,6 +31,9 @@ from controller_pkg.kinematics import next_stamp  # noqa: E402
 PAIRS = [["WAIST_R_S", "L_ELBOW_P_S"], ["WAIST_R_S", "R_ELBOW_P_S"]]
 PHASES = ("estimate", "kinematics", "assembly", "solve", "total")
 FLOORS = ("floor_kinematics", "floor_solve")
+#: the step's CPU time (this thread's, without the time other processes ran instead: on a
+#: shared machine it moves less than the wall-clock phases)
+CPU = "total_cpu"
 
 
 def config(eliminate_torque: bool, formulation: str) -> dict:
@@ -88,11 +91,13 @@ def run(steps: int, eliminate_torque: bool, formulation: str) -> dict:
     hand = data.oMf[robot.frame_id("r_wrist")].translation.copy()
     ctl.builder.tasks[1].set_target(hand + np.array([0.25, -0.15, 0.1]))
     dt = ctl.dt
-    times = {p: [] for p in PHASES + FLOORS}
+    times = {p: [] for p in PHASES + FLOORS + (CPU,)}
     failures = 0
     for k in range(steps):
         try:
+            c0 = time.thread_time()
             res = ctl.step(k * dt, q[7:], (q[3:7], v[3:6]))
+            times[CPU].append((time.thread_time() - c0) * 1e3)
         except Exception as exc:  # noqa: BLE001 - counted and reported
             failures += 1
             print(f"step {k}: {exc}", file=sys.stderr)
@@ -139,7 +144,7 @@ def main() -> None:
           f"{out['failures']} QP failures, {out['active']} rows active at the end; "
           f"wall {time.perf_counter() - t0:.1f} s")
     print(f"{'phase':<18}{'median ms':>10}{'p99 ms':>10}")
-    for p in PHASES + FLOORS:
+    for p in PHASES + FLOORS + (CPU,):
         print(f"{p:<18}{np.median(out[p]):>10.3f}{np.percentile(out[p], 99):>10.3f}")
     floor = np.median(out["floor_kinematics"]) + np.median(out["floor_solve"])
     print(f"step / floor {np.median(out['total']) / floor:.2f} (floor {floor:.3f} ms: Pinocchio "

@@ -46,8 +46,7 @@ def _pair_cycles(
 ) -> list["PairCycle"]:
     """Query every pair, then the world twists, accelerations and Jacobian rows of all at once."""
     cycles = [PairCycle(pair, data) for pair in pairs]
-    masks = pairs[0]._masks(model) if len(pairs) == 1 else np.vstack(
-        [p._masks(model) for p in pairs])
+    masks = _stacked_masks(pairs, model)
     vm = (masks * v).T
     # world spatial velocities [v_O; w] (v_O: velocity of the body point at the world origin)
     # and accelerations at vdot = 0 of the joints: J v and J-dot v restricted to each joint's
@@ -65,6 +64,20 @@ def _pair_cycles(
     for c, row in zip(cycles, rows, strict=True):
         c.J = row
     return cycles
+
+
+def _stacked_masks(pairs: list["CollisionPair"], model: pin.Model) -> np.ndarray:
+    """The pairs' column masks stacked (rows [body 2, body 1] per pair), kept by the first pair.
+
+    A constraint queries the same pairs every cycle: the stack is built once per pair list.
+    """
+    first, key = pairs[0], tuple(pairs)
+    cached = getattr(first, "_stack", None)
+    if cached is None or cached[0] is not model or cached[1] != key:  # pairs: by identity
+        masks = first._masks(model) if len(pairs) == 1 else np.vstack(
+            [p._masks(model) for p in pairs])
+        cached = first._stack = (model, key, masks)
+    return cached[2]
 
 
 class PairCycle:

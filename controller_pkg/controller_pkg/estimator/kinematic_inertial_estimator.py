@@ -208,7 +208,7 @@ class KinematicInertialEstimator(StateEstimator):
         for a in active:
             H = data.oMi[a.joint_id].homogeneous
             R_bj, p_bj = H[:3, :3], H[:3, 3]
-            base_anchor.append((R_bj, R_bj @ a.R_ja, p_bj + R_bj @ a.p_ja))
+            base_anchor.append((R_bj, R_bj @ a.R_ja, p_bj + R_bj @ a.p_ja, p_bj))
         # orientation: IMU (as a quaternion, xyzw floats), then yaw from the anchors
         x, y, z, w = x / norm, y / norm, z / norm, w / norm
         if self._imu_rotated:
@@ -218,17 +218,17 @@ class KinematicInertialEstimator(StateEstimator):
                     if a.world is not None]
         if self.imu_tilt_tolerance > 0 and anchored:
             # the world vertical in base axes, by the anchored feet: R_ba^T R_wa^T e_z
-            z_kin = sum(R_ba.T @ a.R_world[2] for a, (_, R_ba, _) in anchored)
+            z_kin = sum(R_ba.T @ a.R_world[2] for a, (_, R_ba, _, _) in anchored)
             cos = float(R_b[2] @ z_kin) / float(np.linalg.norm(z_kin))
             if cos < self._tilt_cos:
                 # the IMU tilts where the feet on the ground say it does not: use the feet
                 self.imu_outliers += 1
-                a, (_, R_ba, _) = anchored[0]
+                a, (_, R_ba, _, _) = anchored[0]
                 R_b = a.R_world @ R_ba.T
                 x, y, z, w = (float(c) for c in pin.Quaternion(R_b).coeffs())
         if self.yaw_source == "kinematics" and anchored:
             s_sum = c_sum = 0.0
-            for a, (_, R_ba, _) in anchored:
+            for a, (_, R_ba, _, _) in anchored:
                 col = R_ba[:, 0]
                 psi = a.world_yaw - math.atan2(float(R_b[1] @ col), float(R_b[0] @ col))
                 s_sum += math.sin(psi)
@@ -239,16 +239,16 @@ class KinematicInertialEstimator(StateEstimator):
         # position from the anchored feet, or initial placement
         if anchored:
             p_b = np.zeros(3)
-            for a, (_, _, p_ba) in anchored:
+            for a, (_, _, p_ba, _) in anchored:
                 p_b += a.p_world - R_b @ p_ba
             p_b /= len(anchored)
         else:
-            heights = [float(R_b[2] @ p_ba) for _, _, p_ba in base_anchor]
+            heights = [float(R_b[2] @ p_ba) for _, _, p_ba, _ in base_anchor]
             p_b = np.array([*self.initial_base_xy, self.ground_height - min(heights)])
         new = [a for a in active if a.world is None]
         if new:
             world_base = pin.SE3(R_b, p_b)
-            for a, (_, R_ba, p_ba) in zip(active, base_anchor, strict=True):
+            for a, (_, R_ba, p_ba, _) in zip(active, base_anchor, strict=True):
                 if a.world is None:
                     a.place(world_base * pin.SE3(R_ba, p_ba))
         v_base = self._base_velocity(active, base_anchor, gyro, R_b, p_b, t)
@@ -274,14 +274,17 @@ class KinematicInertialEstimator(StateEstimator):
         nu = np.zeros(6)
         if self.base_velocity_source == "gyro":
             omega = self._R_bi @ gyro
-            for a, (R_bj, _, p_ba) in zip(active, base_anchor, strict=True):
+            for a, (R_bj, _, p_ba, _) in zip(active, base_anchor, strict=True):
                 # base-frame velocity of the anchor point: lin + omega x p + R_bj v_j(p_ja) = 0
                 vj = data.v[a.joint_id].vector
                 v_point = vj[:3] + _cross(vj[3:], a.p_ja)
                 nu[:3] -= _cross(omega, p_ba) + R_bj @ v_point
             nu[3:] = omega * len(active)
         else:
-            for a, (R_bj, _, p_ba) in zip(active, base_anchor, strict=True):
-                Va = a.joint_to_anchor.actInv(data.v[a.joint_id])
-                nu -= pin.SE3(R_bj @ a.R_ja, p_ba).act(Va).vector
+            # the anchor is rigid on its joint, Ad(bTa) Ad(aTj) = Ad(bTj): nu = -Ad(bTj) V_j
+            for a, (R_bj, _, _, p_bj) in zip(active, base_anchor, strict=True):
+                vj = data.v[a.joint_id].vector
+                w = R_bj @ vj[3:]
+                nu[:3] -= R_bj @ vj[:3] + _cross(p_bj, w)
+                nu[3:] -= w
         return nu / len(active)

@@ -123,16 +123,20 @@ class QpBuilder:
         # least-squares rows of the cost: sqrt(W) (J x - (u - drift)) of the tasks that are not
         # joint selections, then (when tau is eliminated and w_tau > 0) sqrt(w_tau) tau; joint
         # tasks add a diagonal, the regularization is a constant Hessian (BLAS products of
-        # these sizes cost about 10 GFlop/s here: flops matter)
+        # these sizes cost about 10 GFlop/s here: flops matter). Task rows touch vdot only: without
+        # torque rows, Q has nv columns and the rest of H is the constant regularization.
         self._m_tasks = sum(t.dim for t in self.tasks if t.selection is None)
-        m_ls = self._m_tasks + (na if self.eliminate_torque and self.w_tau > 0 else 0)
-        self._Q, self._r = np.zeros((m_ls, n)), np.zeros(m_ls)
+        tau_rows = self.eliminate_torque and self.w_tau > 0
+        m_ls = self._m_tasks + (na if tau_rows else 0)
+        self._ls = slice(0, n if tau_rows else nv)  # the columns (and rows) of H that Q fills
+        self._Q, self._r = np.zeros((m_ls, self._ls.stop)), np.zeros(m_ls)
         self._H0 = np.zeros((n, n))
         self._H0[:nv, :nv] = self.w_vdot * np.eye(nv)
         if not self.eliminate_torque:
             self._H0[nv:nv + na, nv:nv + na] = self.w_tau * np.eye(na)
         self._fs = self.layout.force_slice
         self._H0[self._fs, self._fs] = self.w_force * np.eye(nf)
+        self._H[:] = self._H0
         self._sw_tau = np.sqrt(self.w_tau)
         self._contact_force_slices = []
         f0 = self._fs.start
@@ -200,8 +204,9 @@ class QpBuilder:
             A[:eq0, :nv] = M
             A[:eq0, fs] = -Jf.T
             b[:eq0] = -N
-        H = np.add(self._H0, Q.T @ Q, out=self._H)
-        g = np.matmul(Q.T, -r_ls, out=self._g)
+        H, g, ls = self._H, self._g, self._ls
+        np.add(self._H0[ls, ls], Q.T @ Q, out=H[ls, ls])
+        np.matmul(Q.T, -r_ls, out=g[ls])
         n = lay.n
         for terms in joint_terms:
             cols = terms.selection
