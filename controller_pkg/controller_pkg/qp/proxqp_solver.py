@@ -1,5 +1,7 @@
 """ProxSuite's dense ProxQP, persistent and warm-started."""
 
+import math
+
 import numpy as np
 
 from controller_pkg.errors import ConfigurationError, InfeasibleQp
@@ -108,7 +110,8 @@ class ProxQpSolver(QpSolver):
         res = self._qp.results
         status = res.info.status
         x = res.x
-        if status != _SOLVED or not np.all(np.isfinite(x)):
+        # a NaN or Inf makes the sum non-finite (cheaper than np.isfinite(x).all())
+        if status != _SOLVED or not math.isfinite(x.sum()):
             self.reset()
             return str(status)
         return QpSolution(x.copy(), str(status), int(res.info.iter), reinit)

@@ -19,6 +19,14 @@ QP_INFINITY = 1e20
 TORQUE_PRIORITY = 0
 
 
+def _as_slice(columns: np.ndarray) -> slice | np.ndarray:
+    """A run of consecutive column indices as a slice (a view, not a gather), else as given."""
+    start = int(columns[0])
+    if columns.size == columns[-1] - start + 1 and np.all(np.diff(columns) == 1):
+        return slice(start, start + columns.size)
+    return columns
+
+
 class QpBuilder:
     r"""Builds the QP of one cycle into preallocated arrays.
 
@@ -137,6 +145,10 @@ class QpBuilder:
         self._fs = self.layout.force_slice
         self._H0[self._fs, self._fs] = self.w_force * np.eye(nf)
         self._H[:] = self._H0
+        self._H_diagonal = self._H.reshape(-1)[::n + 1]  # a view: H's diagonal, written in place
+        # the columns of v each joint task selects, as slices where they are a run
+        self._task_columns = [None if t.selection is None else _as_slice(t.selection)
+                              for t in self.tasks]
         self._sw_tau = np.sqrt(self.w_tau)
         self._contact_force_slices = []
         f0 = self._fs.start
@@ -162,10 +174,10 @@ class QpBuilder:
         M, N = data.M, data.nle
         Q, r_ls, r = self._Q, self._r, 0
         joint_terms = []
-        for task in self.tasks:
+        for task, columns in zip(self.tasks, self._task_columns, strict=True):
             terms = task.terms(robot, kin)
-            if terms.selection is not None:
-                joint_terms.append(terms)
+            if columns is not None:
+                joint_terms.append((terms, columns))
                 continue
             m = task.dim
             sw = np.sqrt(terms.weight)
@@ -189,11 +201,11 @@ class QpBuilder:
         T0 = self._T0
         if self.eliminate_torque:
             A[:eq0, :nv] = M[:6]
-            A[:eq0, fs] = -Jf[:, :6].T
-            b[:eq0] = -N[:6]
+            np.negative(Jf[:, :6].T, out=A[:eq0, fs])
+            np.negative(N[:6], out=b[:eq0])
             T = self._T  # rows of C: tau = M_a vdot - J_fa^T f + N_a
             T[:, :nv] = M[6:]
-            T[:, fs] = -Jf[:, 6:].T
+            np.negative(Jf[:, 6:].T, out=T[:, fs])
             T0[:] = N[6:]
             np.subtract(-self.tau_max, T0, out=l[self._tau_rows])
             np.subtract(self.tau_max, T0, out=u[self._tau_rows])
@@ -207,10 +219,9 @@ class QpBuilder:
         H, g, ls = self._H, self._g, self._ls
         np.add(self._H0[ls, ls], Q.T @ Q, out=H[ls, ls])
         np.matmul(Q.T, -r_ls, out=g[ls])
-        n = lay.n
-        for terms in joint_terms:
-            cols = terms.selection
-            H.flat[cols * (n + 1)] += terms.weight
+        diagonal = self._H_diagonal
+        for terms, cols in joint_terms:
+            diagonal[cols] += terms.weight
             g[cols] -= terms.weight * (terms.desired - terms.drift)
         # constraint rows (10): J_h vdot >= lower
         evaluated = []
