@@ -345,3 +345,25 @@ def test_shared_hulls(robot):
     a = CollisionDistance("a", robot, PAIRS, 0.06)
     b = RelativeVelocity("b", robot, PAIRS)
     assert a.pairs[0].body1 is b.pairs[0].body1 is collision_bodies(robot).body("WAIST_R_S")
+
+
+def test_pair_lists_sharing_a_first_pair_keep_their_own_rows(robot, state):
+    """Two distance constraints whose pair lists start with the same pair: each list's batch
+    (the stacked column masks kept by its first pair) gives the rows of the pairs alone."""
+    q, v, _ = state
+    bodies = collision_bodies(robot)
+    third = ["PELVIS_S", "R_WRIST_Y_S"]
+    a = CollisionDistance("a", robot, PAIRS, 0.06, bodies=bodies)
+    b = CollisionDistance("b", robot, [PAIRS[0], third], 0.06, bodies=bodies)
+    assert a.pairs[0] is b.pairs[0]
+    alone = [CollisionDistance(f"s{k}", robot, [p], 0.06, bodies=bodies)
+             for k, p in enumerate([PAIRS[0], PAIRS[1], third])]
+    for q_k in (q, pin.integrate(robot.model, q, 0.05 * v)):
+        for first, second in ((a, b), (b, a)):  # each order: the other list's batch was last
+            kin = make_kinematics(robot, q_k, v)
+            rows = {g.name: g.evaluate(robot, kin, 0.0) for g in (first, second)}
+            ref = [g.evaluate(robot, make_kinematics(robot, q_k, v), 0.0) for g in alone]
+            for name, picks in (("a", (0, 1)), ("b", (0, 2))):
+                for row, k in enumerate(picks):
+                    np.testing.assert_allclose(rows[name].J[row], ref[k].J[0], atol=1e-12)
+                    assert rows[name].drift[row] == pytest.approx(ref[k].drift[0], abs=1e-9)
