@@ -185,3 +185,30 @@ class NegatedJoint(JointLowerBound):
     def __init__(self, name, robot, joint):
         super().__init__(name, robot, joint, 0.0)
         self.J = -self.J
+
+
+@pytest.mark.parametrize(("elim", "w_tau"), [(True, 0.0), (True, 1e-3), (False, 1e-3)])
+def test_cost_is_the_tasks_least_squares_plus_regularization(robot, elim, w_tau):
+    """x^T H x / 2 + g^T x differs between two x as the weighted task residuals plus the
+    regularization do (the builder fills only parts of H and g each cycle)."""
+    kin = make_kinematics(robot, robot.q_reference, np.full(robot.nv, 0.1))
+    update_dynamics(robot, kin)
+    reg = (1e-4, w_tau, 1e-5)
+    builder = make_builder(robot, eliminate_torque=elim, regularization=reg)
+    builder.reset(kin)
+    builder.tasks[1].set_target([0.3, -0.3, 1.0])
+    for _ in range(2):  # the second build writes over the first one's arrays
+        p = builder.build(kin, 0.0)
+    terms = [t.terms(robot, kin) for t in builder.tasks]
+
+    def reference(x):
+        vdot, tau, f = p.split(x)
+        tasks = sum(np.sum(tt.weight * (tt.J @ vdot + tt.drift - tt.desired) ** 2)
+                    for tt in terms)
+        return 0.5 * (tasks + reg[0] * vdot @ vdot + reg[1] * tau @ tau + reg[2] * f @ f)
+
+    rng = np.random.default_rng(3)
+    x1, x2 = rng.standard_normal((2, p.shape[0]))
+    qp = [0.5 * x @ p.H @ x + p.g @ x for x in (x1, x2)]
+    ref = [reference(x) for x in (x1, x2)]
+    assert qp[0] - qp[1] == pytest.approx(ref[0] - ref[1], rel=1e-9)
