@@ -228,12 +228,13 @@ def closed_loop(robot: RobotModel, sc: Scene, case: Case, steps: int, inputs=Non
             rec["q"].append(res.state.q.copy())
             rec["v"].append(res.state.v.copy())
     out = {k: np.asarray(val[SKIP:]) for k, val in rec.items() if k not in ("inputs", "q", "v")}
+    hard = getattr(recorder.inner, "hard", recorder.inner)  # the RelaxingSolver's ProxQP
     out.update(failures=failures, failure_kinds=kinds, inputs=rec["inputs"], q=rec["q"],
                v=rec["v"],
                n_in=recorder.shape[2] if recorder.shape else 0,
-               max_iter=getattr(recorder.inner, "max_iter", 200),
-               eps_abs=getattr(recorder.inner, "eps_abs", 1e-6),
-               max_iter_in=getattr(recorder.inner, "max_iter_in", None),
+               max_iter=getattr(hard, "max_iter", 200),
+               eps_abs=getattr(hard, "eps_abs", 1e-6),
+               max_iter_in=getattr(hard, "max_iter_in", None),
                problems=recorder.problems)
     return out
 
@@ -262,8 +263,9 @@ def kinematics_floor(robot: RobotModel, qs, vs) -> np.ndarray:
 class FloorSolver:
     """ProxQP alone, problem after problem: ``update`` + ``solve`` of one dense QP.
 
-    Initialised on the first problem (and again when the shape changes or a solve fails),
-    then updated; iteration caps and initial guess as the controller's (``max_iter_in``
+    Initialised on the first problem (and again when the shape changes or a solve fails) and
+    solved from the equality-constrained guess, then updated and solved from ``guess``;
+    iteration caps and initial guess as the controller's (``max_iter_in``
     None: ProxSuite's default). With ``explicit_warm_start`` the previous (x, y, z) is passed
     to ``solve`` (the ``WARM_START`` guess); ``update_preconditioner`` is passed to
     ``update``.
@@ -282,15 +284,19 @@ class FloorSolver:
 
     def solve(self, p) -> tuple[float, int, np.ndarray]:
         """(time [s], iterations, x) of one problem ``p`` (a QpProblem)."""
+        ig = proxsuite.proxqp.InitialGuess
         t0 = time.perf_counter()
         qp = self._qp
-        if qp is None or p.shape != self._shape:
+        fresh = qp is None or p.shape != self._shape
+        if fresh:
             qp = self._qp = proxsuite.proxqp.dense.QP(*p.shape, dense_backend=self.backend)
             qp.settings.eps_abs, qp.settings.eps_rel = self.eps_abs, 0.0
             qp.settings.max_iter, qp.settings.verbose = self.max_iter, False
             if self.max_iter_in is not None:
                 qp.settings.max_iter_in = self.max_iter_in
-            qp.settings.initial_guess = self.guess
+            # the first solve from the equality-constrained guess, as the controller's: a
+            # "previous result" would be the results' uninitialised memory
+            qp.settings.initial_guess = ig.EQUALITY_CONSTRAINED_INITIAL_GUESS
             qp.init(p.H, p.g, p.A, p.b, p.C, p.l, p.u)
             self._shape = p.shape
         else:
@@ -300,6 +306,8 @@ class FloorSolver:
             qp.solve(*self._prev)
         else:
             qp.solve()
+        if fresh:
+            qp.settings.initial_guess = self.guess
         elapsed = time.perf_counter() - t0
         res = qp.results
         if res.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
