@@ -1,5 +1,7 @@
 """Formulations: eq. 27 gains, ODE (24) solutions from the activation state, switching rules."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -244,3 +246,85 @@ def test_config_errors_name_the_field(kind, cfg, field):
     with pytest.raises(ConstraintDefinitionError) as err:
         FORMULATIONS[kind].from_config(cfg, name="f")
     assert err.value.parameter == field
+
+
+def asked(h0, hd0, kp, kv, factors=(1.0, 1.0)):
+    """The deceleration a latched row asks at its latch state (the ODI's lower bound)."""
+    return -factors[1] * kv * hd0 - factors[0] * kp * h0
+
+
+def test_latched_gains_never_ask_beyond_the_budget():
+    """Any latch state (approaching, receding, violated, on the bound): asked <= a_max, and
+    exactly a_max where eq. 27's rule alone would ask more (the gentlest gains that use it)."""
+    rng = np.random.default_rng(3)
+    n = 4000
+    h_d = 0.04
+    h0 = rng.uniform(-h_d, 2 * h_d, n)
+    h0[:200] = rng.uniform(-1e-4, 1e-4, 200)  # re-latches on the bound
+    hd0 = rng.uniform(-1.0, 0.5, n)
+    a_max = 10 ** rng.uniform(-1, 2, n)
+    depth = np.maximum(h_d - h0, 0.0)
+    factors = (1.0 + 12.5 * depth, 1.0 + 12.5 * depth)
+    free = activation_gains(h0, hd0, h_d, 1.2, 5.0, 1 / DT, factors=factors)
+    kp, kv = activation_gains(h0, hd0, h_d, 1.2, 5.0, 1 / DT, a_max, factors)
+    want, got = asked(h0, hd0, *free, factors), asked(h0, hd0, kp, kv, factors)
+    assert np.all(got <= a_max * (1 + 1e-9))
+    over = want > a_max
+    assert over.sum() > 1000 and (~over).sum() > 1000  # both cases drawn
+    np.testing.assert_allclose(got[over], a_max[over], rtol=1e-9)
+    np.testing.assert_allclose(kv[~over], free[1][~over])  # within the budget: unchanged
+    assert np.all(kv[over] < free[1][over])  # over it: gentler
+    np.testing.assert_allclose(kv, 2 * xi_sqrt_kp(kp))  # still the xi = 1.2 family
+
+
+def xi_sqrt_kp(kp, xi=1.2):
+    return xi * np.sqrt(kp)
+
+
+def test_relatch_on_the_bound_asks_at_most_a_max_and_overshoots_as_documented():
+    """h0 = 0, approaching (a ramp starting into a resting state): eq. 27 is at the sampling
+    limit (asks Kv |hd0| = 26 here); with the budget it asks a_max and the ODE solution's
+    minimum is 4 rho^(rho / (1 - rho)) / (1 + s) times hd0^2 / (2 a_max)."""
+    a_max, hd0 = 2.0, -0.1
+    form = AdaptiveGains(0.04, phi_p=0.0, phi_v=0.0)
+    c = dataclasses.replace(moving(0.0, hd0, 0.06, 0.1), a_max=np.array([a_max]))
+    out = form.rows(c, DT)
+    assert out.active[0] and out.lower[0] == pytest.approx(a_max)
+    assert AdaptiveGains(0.04, phi_p=0.0, phi_v=0.0).rows(moving(0.0, hd0, 0.06, 0.1),
+                                                            DT).lower[0] > 10 * a_max
+    kp, kv = form.gains[0][0], form.gains[1][0]
+    t = np.linspace(0, 3, 300001)
+    s = np.sqrt(1 - 1.2**-2)
+    l1, l2 = -kv / 2 * (1 - s), -kv / 2 * (1 + s)  # the poles
+    y = hd0 * (np.exp(l1 * t) - np.exp(l2 * t)) / (l1 - l2)
+    rho = (1 - s) / (1 + s)
+    expected = -4 * rho ** (rho / (1 - rho)) / (1 + s) * hd0**2 / (2 * a_max)
+    assert y.min() == pytest.approx(expected, rel=1e-6)
+    assert expected == pytest.approx(-1.557 * hd0**2 / (2 * a_max), rel=1e-3)
+    # the deceleration along the solution is largest at the latch
+    ydd = -kv * np.gradient(y, t) - kp * y
+    assert ydd.max() <= a_max * (1 + 1e-4)
+
+
+def test_the_robots_figure_and_the_user_override_take_the_smaller():
+    def kv_with(robot_a, user_a):
+        form = AdaptiveGains(0.04, a_max=user_a)
+        c = rows(0.02, -0.5)
+        if robot_a is not None:
+            c = dataclasses.replace(c, a_max=np.array([robot_a]))
+        form.rows(c, DT)
+        return form.gains[1][0]
+
+    assert kv_with(None, np.inf) == kv_with(np.inf, np.inf) == kv_with(1e6, 1e6)
+    assert kv_with(3.0, np.inf) == kv_with(np.inf, 3.0) == kv_with(3.0, 30.0) \
+        == kv_with(30.0, 3.0) < kv_with(30.0, np.inf)
+
+
+def test_the_robots_figure_activates_fast_approaches_early():
+    """The early-activation rule reads the rows' a_max as it read the parameter."""
+    form = AdaptiveGains(0.04)
+    c = dataclasses.replace(rows(0.3, -2.0), a_max=np.array([20.0]))  # hd^2 / h = 13 < 20
+    assert not form.rows(c, DT).active[0]
+    c = dataclasses.replace(rows(0.19, -2.0), a_max=np.array([20.0]))  # 21 > 20
+    out = form.rows(c, DT)
+    assert out.active[0] and out.lower[0] == pytest.approx(20.0)  # eq. 27 asks 21: gentler

@@ -5,6 +5,7 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.optimize import linprog
 
+from controller_pkg.constraints.acceleration_capacity import AccelerationCapacity
 from controller_pkg.constraints.bound import Bound
 from controller_pkg.constraints.constraint import (
     ConstraintGeometry,
@@ -125,6 +126,12 @@ class ComPolygon(ConstraintGeometry):
         if "vertices" not in cfg:
             raise ConstraintDefinitionError(f"{name}.vertices", "required field is missing")
         return cls(name, robot, cfg["vertices"], get_float(cfg, "margin", name, 0.0, low=0.0))
+
+    def achievable_deceleration(self, rows: ConstraintRows,
+                                capacity: AccelerationCapacity) -> np.ndarray | None:
+        """The ZMP's figure (:meth:`AccelerationCapacity.com_rows`); J's without contacts."""
+        a = capacity.com_rows(self.normals)
+        return capacity.along(rows.J) if a is None else a
 
     def evaluate(self, robot: RobotModel, kin: KinematicsState, t: float) -> ConstraintRows:
         """Rows at ``kin`` and time ``t`` in [s]; shapes (edges,) and J (edges, nv)."""

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controller_pkg.constraints.acceleration_capacity import AccelerationCapacity
 from controller_pkg.constraints.bound import Bound
 from controller_pkg.kinematics import KinematicsState
 from controller_pkg.robot_model import RobotModel
@@ -42,6 +43,8 @@ class ConstraintRows:
         bound: the bound at this time, shape (m,).
         bound_rate: the bound's time derivative, shape (m,).
         row_names: one name per row, for messages and logs.
+        a_max: the deceleration the robot can give each row this cycle in [unit/s^2], shape
+            (m,) (:meth:`ConstraintGeometry.achievable_deceleration`); None: not known.
     """
 
     kind: ConstraintKind
@@ -53,6 +56,7 @@ class ConstraintRows:
     bound: np.ndarray
     bound_rate: np.ndarray
     row_names: tuple[str, ...]
+    a_max: np.ndarray | None = None
 
 
 class ConstraintGeometry(ABC):
@@ -81,6 +85,11 @@ class ConstraintGeometry(ABC):
     @abstractmethod
     def evaluate(self, robot: RobotModel, kin: KinematicsState, t: float) -> ConstraintRows:
         """Evaluate the geometry at the state held by ``kin`` and time ``t`` in [s]."""
+
+    def achievable_deceleration(self, rows: ConstraintRows,
+                                capacity: AccelerationCapacity) -> np.ndarray | None:
+        """What the robot can give ``rows`` this cycle in [unit/s^2], (m,): J times the joints'."""
+        return capacity.along(rows.J)
 
     def reset(self, robot: RobotModel, kin: KinematicsState) -> None:  # noqa: B027
         """Called when the controller (re)starts, at its first state; most have nothing to do."""

@@ -17,45 +17,71 @@ from controller_pkg.formulations.formulation import (
 
 def activation_gains(
     h0: np.ndarray, hd0: np.ndarray, h_d: float, xi: float, rate_min: float,
-    rate_max: float = np.inf,
+    rate_max: float = np.inf, a_max=np.inf, factors=(1.0, 1.0),
 ) -> tuple[np.ndarray, np.ndarray]:
-    r"""Gains (Kp, Kv) latched at activation from the state (h0, hd0), eq. 27.
+    r"""Gains (Kp, Kv) latched at activation from the state (h0, hd0), eq. 27, within a budget.
 
-    The slope of the fast eigenvector is set to the activation state's slope,
+    The gains are parametrised by the slope of the fast eigenvector, :math:`\lambda_2 = -r`:
 
-    .. math:: \lambda_2 = \mathrm{clip}(\dot h_0 / h_0,\ -r_{max},\ -r_{min}), \quad
-        K_v = \frac{-2 \lambda_2}{1 + \sqrt{1 - \xi^{-2}}}, \quad K_p = (K_v / 2\xi)^2
+    .. math:: K_v = \frac{2 r}{1 + s}, \quad K_p = (K_v / 2\xi)^2 = r^2 \frac{1 - s}{1 + s},
+        \quad s = \sqrt{1 - \xi^{-2}}
 
-    which is exactly eq. 27 whenever the approach is faster than ``rate_min`` (hd0/h0 <=
-    -rate_min). Otherwise (slow approach, rest or moving away: hd0/h0 > -rate_min) eq. 27 would
-    give gains near 0 or negative; the paper's viability condition is the inequality
-    hd0/h0 >= lambda_2, and with lambda_2 = -rate_min it still holds, so the ODE solution from
-    the activation state stays >= 0 (for hd0 >= 0: y(t) >= h0 exp(lambda_2 t) > 0).
+    (the ODE's poles are -r and -r (1 - s) / (1 + s)). The slope is set to the activation
+    state's, :math:`r = \mathrm{clip}(-\dot h_0 / h_0,\ r_{min},\ r_{max})`, which is exactly
+    eq. 27 whenever the approach is faster than ``rate_min`` (hd0/h0 <= -rate_min). Otherwise
+    (slow approach, rest or moving away: hd0/h0 > -rate_min) eq. 27 would give gains near 0 or
+    negative; the paper's viability condition is the inequality hd0/h0 >= lambda_2, and with
+    lambda_2 = -rate_min it still holds, so the ODE solution from the activation state stays
+    >= 0 (for hd0 >= 0: y(t) >= h0 exp(lambda_2 t) > 0).
 
     ``rate_max`` (1/dt in the controller) is the sampling limit: a pole faster than the control
     rate is not realisable by a sampled loop (the velocity damper's Kv = 1/dt sits at the same
     limit). Where h0 is within one ``1/rate_max`` of travel of the bound (|h0| <= |hd0| /
     rate_max: e.g. a state resting on a bound that starts to move into it), the state is on the
-    bound and lambda_2 = -rate_max.
+    bound and r = rate_max.
 
     When the bound is violated beyond that (h0 < -|hd0| / rate_max, e.g. a bound moved past
     the state, the paper's Fig. 6), the slope is meaningless; the gains are those of an
-    activation at the margin with the same approach speed, lambda_2 = -max(max(-hd0, 0) / h_d,
+    activation at the margin with the same approach speed, r = max(max(-hd0, 0) / h_d,
     rate_min): never larger than any regular activation at that speed would give, so the row
-    asks for a moderate (feasible) acceleration and drives h back towards 0 from below.
+    drives h back towards 0 from below.
 
-    At the gains of eq. 27 the state lies on the fast eigenvector, h(t) = h0 exp(lambda_2 t),
-    so the deceleration the row asks for is largest at activation and equals
-    :math:`\lambda_2^2 h_0 = \dot h_0^2 / h_0`, twice the least constant deceleration that
-    stops within h0 (see :class:`AdaptiveGains`'s ``a_max`` for how that is kept achievable).
+    **Budget.** The deceleration the row asks at the latch state, with the factors
+    :math:`f_p, f_v` the nonlinear gains (eqs. 28-29) apply there, is
+
+    .. math:: a(r) = -f_v K_v \dot h_0 - f_p K_p h_0
+        = \frac{2 f_v (-\dot h_0)\, r - f_p (1 - s) h_0\, r^2}{1 + s}
+
+    (at eq. 27's slope with f = 1: :math:`\dot h_0^2 / h_0`, twice the least constant
+    deceleration that stops within h0). It grows with r up to far beyond eq. 27's slope, so
+    when the rule above asks more than ``a_max``, r is lowered to the smallest root of
+    :math:`a(r) = a_{max}`,
+
+    .. math:: r = \frac{2 C}{B + \sqrt{B^2 - 4 A C}}, \quad A = f_p (1 - s) h_0,\;
+        B = -2 f_v \dot h_0,\; C = a_{max} (1 + s)
+
+    (the form that holds for h0 of either sign): the gentlest gains that still ask the whole
+    budget. The price is an overshoot: from (h0, hd0) no deceleration within a_max stops
+    before :math:`\dot h_0^2 / (2 a_{max}) - h_0` past the bound, and since the ODE's
+    deceleration is largest at the latch and decreases after it, the row goes further. From
+    h0 = 0 (a re-latch on the bound; f = 1) the ODE solution's minimum is
+
+    .. math:: h_{min} = -\frac{4 \rho^{\rho / (1 - \rho)}}{1 + s}\,
+        \frac{\dot h_0^2}{2 a_{max}}, \quad \rho = \frac{1 - s}{1 + s}
+
+    1.56 times the constant-deceleration figure at xi = 1.2 (4/e at xi = 1). The budget wins
+    over ``rate_min``: a row that cannot be given the slow gains' deceleration is not asked it.
 
     Args:
         h0: h at activation, shape (k,).
         hd0: hd at activation, shape (k,).
         h_d: activation margin in the geometry's unit, > 0.
         xi: damping coefficient, >= 1.
-        rate_min: smallest |lambda_2| in [1/s], > 0.
+        rate_min: smallest |lambda_2| in [1/s], > 0 (the budget may go below it).
         rate_max: largest |lambda_2| in [1/s], >= rate_min (default: no limit).
+        a_max: deceleration budget in [unit/s^2], > 0, scalar or shape (k,) (inf: none).
+        factors: (f_p, f_v), the nonlinear gains' factors at the latch state, >= 1, scalars
+            or shape (k,).
 
     Returns:
         (Kp in [1/s^2], Kv in [1/s]), each of shape (k,).
@@ -66,13 +92,20 @@ def activation_gains(
     regular = h0 > -reach
     h_eff = np.maximum(h0, reach)
     slope = np.where(regular, hd0 / np.where(regular & (h_eff > 0.0), h_eff, 1.0), 0.0)
-    lam2 = np.where(
-        regular,
-        np.minimum(slope, -rate_min),
-        -np.maximum(np.maximum(-hd0, 0.0) / h_d, rate_min),
-    )
-    lam2 = np.maximum(lam2, -rate_max)
-    kv = -2.0 * lam2 / (1.0 + np.sqrt(1.0 - xi**-2))
+    r = np.where(regular, np.maximum(-slope, rate_min),
+                 np.maximum(np.maximum(-hd0, 0.0) / h_d, rate_min))
+    r = np.minimum(r, rate_max)
+    s = np.sqrt(1.0 - xi**-2)
+    a_max = np.broadcast_to(np.asarray(a_max, dtype=float), h0.shape)
+    if np.isfinite(a_max).any():  # a(r) (1 + s) = B r - A r^2
+        f_p, f_v = factors
+        A, B = f_p * (1.0 - s) * h0, -2.0 * f_v * hd0
+        over = (B * r - A * r * r) > a_max * (1.0 + s)  # the rule's gains ask too much
+        if over.any():
+            C = np.where(over, a_max, 0.0) * (1.0 + s)
+            den = B + np.sqrt(np.maximum(B * B - 4.0 * A * C, 0.0))  # > 0 where over
+            r = np.where(over, 2.0 * C / np.where(over, den, 1.0), r)
+    kv = 2.0 * r / (1.0 + s)
     kp = (kv / (2.0 * xi)) ** 2
     return kp, kv
 
@@ -104,25 +137,39 @@ class AdaptiveGains(Formulation):
     the paper's on the moving bound, with the bound's motion fed forward. A bound event (a
     ramp that starts, stops or changes rate, or a step: :func:`bound_events`) changes hd (or h)
     at once, so the state no longer lies where the gains were latched: the activation state of
-    eq. 27 is the state right after the event, and the gains are re-latched from it. A state
-    resting on a bound that starts moving into it at rate r has h0 ~ 0, hd0 = -r: the slope is
-    at the sampling limit (lambda_2 = -1/dt) and the row follows the bound within about
-    r dt; when the ramp stops, hd0 = +r and the gains relax back to rate_min's. A bound that
-    steps past the state (h0 < 0) gets the violated-start gains (Fig. 6).
+    eq. 27 is the state right after the event, and the gains are re-latched from it (within
+    the budget, below). A state resting on a bound that starts moving into it at rate r has
+    h0 ~ 0, hd0 = -r: the slope is at the sampling limit (lambda_2 = -1/dt, or what the budget
+    allows) and the row follows the bound within about r dt plus the budget's overshoot; when
+    the ramp stops, hd0 = +r and the gains relax back to rate_min's. A bound that steps past
+    the state (h0 < 0) gets the violated-start gains (Fig. 6).
 
-    **Deceleration budget (compatibility at activation).** At its gains the row asks for a
-    deceleration hd0^2 / h0 at activation (decreasing after it, :func:`activation_gains`); at
-    a fixed margin h_d a fast approach asks for more than the robot can give, the QP then
-    trades the row against its torque limits and other rows, and the joint is stopped hard.
-    No choice of gains at h0 = h_d does better (for lambda_2 < hd0/h0 the deceleration at
-    activation, (2 r |hd0| - r^2 (1 - s) h0) / (1 + s) with r = -lambda_2 and s = sqrt(1 -
-    xi^-2), is at least hd0^2 / h0 until r > r0 (1 + s) / (1 - s); for lambda_2 > hd0/h0 the
-    ODE solution crosses 0). So the row activates earlier instead: when
-    :math:`\dot h^2 \geq a_{max} h` (approaching, h > h_d), the first cycle at which waiting
-    longer would ask for more than ``a_max``; eq. 27 at that state asks for exactly a_max,
-    with a gentler slope |lambda_2| = a_max / |hd0|. Such a row stays active while h <= its
-    activation height. Choose a_max below what the row can achieve with the torque limits,
-    after gravity and the other rows (default: no budget, the paper's behaviour).
+    **Deceleration budget (compatibility at activation).** At eq. 27's gains the row asks for
+    a deceleration hd0^2 / h0 at activation (decreasing after it, :func:`activation_gains`);
+    a fast approach, or a re-latch near the bound while approaching (h0 ~ 0), asks for more
+    than the robot can give: the QP then trades the row against its torque limits and the
+    other rows, the joint is stopped hard, or the CoM is asked what the ZMP cannot give and
+    the robot falls. So every latch (activation or bound event) keeps within the row's budget
+
+    .. math:: a_{max} = \min(a_{max}^{robot}, a_{max}^{user})
+
+    the robot's figure coming with the rows (``ConstraintRows.a_max``, from the torque
+    limits, the joint-space inertia and, for CoM rows, the ZMP's room in the support polygon:
+    :mod:`controller_pkg.constraints.acceleration_capacity`), the ``a_max`` parameter an
+    override that may only lower it. Two rules keep it:
+
+    - activate early: a row approaching from above the margin activates when
+      :math:`\dot h^2 \geq a_{max} h`, the first cycle at which waiting longer would ask for
+      more than a_max (no gains at h0 = h_d do better: for lambda_2 < hd0/h0 the deceleration
+      at activation is at least hd0^2 / h0 until r > r0 (1 + s) / (1 - s); for lambda_2 >
+      hd0/h0 the ODE solution crosses 0); eq. 27 at that state asks exactly a_max, with a
+      gentler slope |lambda_2| = a_max / |hd0|. Such a row stays active while h <= its
+      activation height;
+    - latch within the budget: where the latch state is already too close for eq. 27 (a
+      bound event at h0 ~ 0 approaching, an approach faster than the early rule could see),
+      the gains are lowered to the gentlest that ask a_max, and the row overshoots the bound
+      by about :math:`1.56\,(\dot h_0^2 / (2 a_{max}) - h_0)` instead of asking the robot for
+      what it does not have (:func:`activation_gains`).
 
     VELOCITY rows use eq. 23 with this formulation's gamma, always active:
     :math:`J \dot v \geq -\gamma h - \text{drift}`.
@@ -137,7 +184,8 @@ class AdaptiveGains(Formulation):
             It sets how fast a row activated at rest converges to its bound (slowest pole
             about 0.29 rate_min for xi = 1.2): 5 1/s reaches a bound 0.1 rad away in about
             2 s in closed loop on JVRC-1, where 1 1/s left it halfway after 3 s.
-        a_max: deceleration budget of a row at activation in [unit/s^2], > 0 (inf: none).
+        a_max: deceleration budget of every row in [unit/s^2], > 0, an override of the
+            robot's figure that may only lower it (inf: the robot's figure alone).
     """
 
     formulation_name = "adaptive_gains"
@@ -210,18 +258,23 @@ class AdaptiveGains(Formulation):
                  bound_events(c.bound, c.bound_rate, self._bound, self._bound_rate, dt))
         self._bound, self._bound_rate = c.bound.copy(), c.bound_rate.copy()
         inside = (h <= self.h_d) | (self._active & (h <= self._h_on))
-        if np.isfinite(self.a_max):
-            inside |= (hd < 0.0) & (hd * hd >= self.a_max * h)
+        a_max = self.a_max if c.a_max is None else np.minimum(c.a_max, self.a_max)
+        approaching = (hd < 0.0) & (h > self.h_d)
+        if approaching.any():  # early activation: eq. 27 would ask more than a_max later
+            inside |= approaching & (hd * hd >= a_max * h)
         if not inside.any():  # the usual case far from the bounds: nothing to compute
             if self._active.any():
                 self._kp0[:], self._kv0[:] = 0.0, 0.0
                 self._h_on[:] = self.h_d
             self._active = inside
             return idle_rows(m)
+        depth = np.maximum(self.h_d - h, 0.0)
         new = inside & (~self._active | moved)
         if new.any():
+            d = depth[new]
             self._kp0[new], self._kv0[new] = activation_gains(
-                h[new], hd[new], self.h_d, self.xi, self.rate_min, 1.0 / dt
+                h[new], hd[new], self.h_d, self.xi, self.rate_min, 1.0 / dt,
+                np.broadcast_to(a_max, (m,))[new], (1.0 + self.phi_p * d, 1.0 + self.phi_v * d),
             )
             self._h_on[new] = np.maximum(h[new], self.h_d)
         outside = ~inside
@@ -230,7 +283,6 @@ class AdaptiveGains(Formulation):
             self._kv0[outside] = 0.0
             self._h_on[outside] = self.h_d
         self._active = inside
-        depth = np.maximum(self.h_d - h, 0.0)
         kp = self._kp0 * (1.0 + self.phi_p * depth)
         kv = self._kv0 * (1.0 + self.phi_v * depth)
         lower = -kv * hd - kp * h - c.drift

@@ -1,9 +1,11 @@
 """Assembly of the whole-body QP from tasks, contacts and constraints."""
 
+import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
 
+from controller_pkg.constraints.acceleration_capacity import AccelerationCapacity
 from controller_pkg.contacts.contact import Contact
 from controller_pkg.errors import ConfigurationError
 from controller_pkg.kinematics import KinematicsState
@@ -83,6 +85,7 @@ class QpBuilder:
         if tau_max.shape != (robot.n_joints,) or np.any(tau_max <= 0):
             raise ConfigurationError("qp.tau_max", f"expected {robot.n_joints} values > 0")
         self.tau_max = tau_max.copy()
+        self.capacity = AccelerationCapacity(robot, self.contacts, self.tau_max, self.dt)
         self._allocate()
 
     def _allocate(self) -> None:
@@ -223,11 +226,14 @@ class QpBuilder:
         for terms, cols in joint_terms:
             diagonal[cols] += terms.weight
             g[cols] -= terms.weight * (terms.desired - terms.drift)
-        # constraint rows (10): J_h vdot >= lower
+        # constraint rows (10): J_h vdot >= lower, each with what the robot can give it
         evaluated = []
+        capacity = self.capacity.update(kin)
         for p, (_, i0, i1) in zip(self.constraints, lay.in_blocks[self._n_contact_blocks + 1:],
                                   strict=True):
             rows = p.geometry.evaluate(robot, kin, t)
+            rows = dataclasses.replace(
+                rows, a_max=p.geometry.achievable_deceleration(rows, capacity))
             frows = p.formulation.rows(rows, self.dt)
             C[i0:i1, :nv] = rows.J
             np.maximum(frows.lower, -QP_INFINITY, out=l[i0:i1])

@@ -1,0 +1,120 @@
+r"""What acceleration the robot can give a constraint row this cycle: its deceleration budget.
+
+A formulation that latches gains (adaptive gains, eq. 27) asks a row for a deceleration set by
+the state at the latch; this module says how much the robot can give, per row, from the model:
+
+- a joint j alone (the row :math:`\ddot q_j`) gets, at the torque limit after this state's
+  gravity and velocity torques, :math:`a_j = (\tau_{max,j} - |N_j(q, v)|) / M_{jj}`, and no more
+  than reverses its velocity range in a few control periods,
+  :math:`2 \dot q_{max,j} / (n\,dt)` with n = :data:`VELOCITY_REVERSAL_PERIODS` (the actuator's
+  servo, not the torque, limits the distal joints: JVRC-1's wrist would give 7e4 rad/s^2);
+  joints that carry a contact (the legs) get 0: their acceleration moves the base, which the
+  contacts and the balance hold;
+- any other row :math:`\ddot h = J \dot v + \ldots` gets the largest :math:`J \dot v` over the
+  ellipsoid :math:`\sum_j (\dot v_j / a_j)^2 \leq 1` inscribed in the box
+  :math:`|\dot v_j| \leq a_j`,
+
+  .. math:: a_{row} = \| J_{a} \odot a \|_2
+
+  exact for one joint, between the best single joint and the box for several (conservative:
+  the box's corner would need every joint at its limit at once, and the inertia couples them);
+- a CoM row (:meth:`com_rows`) gets what the ZMP allows, see there.
+
+The figures are computed once per cycle (:meth:`update`, O(nv)) and per row in O(nv).
+"""
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from controller_pkg.kinematics import KinematicsState
+from controller_pkg.robot_model import RobotModel
+
+#: Control periods in which a joint may reverse its whole velocity range (-v_max to v_max).
+VELOCITY_REVERSAL_PERIODS = 4
+#: Share of the ZMP's room a CoM row may use to decelerate; the rest is kept for the tasks'
+#: own CoM motion and the model's errors (a ZMP on the sole's edge tips the foot).
+ZMP_ROOM_SHARE = 0.5
+#: Smallest CoM height above the soles used in the ZMP figure [m] (a fallen robot's rows).
+MIN_COM_HEIGHT = 0.05
+
+
+def support_joints(robot: RobotModel, contacts) -> np.ndarray:
+    """Velocity indices of the actuated joints between the base and any contact's body."""
+    model, out = robot.model, set()
+    for c in contacts:
+        j = getattr(c, "joint_id", 0)
+        while j > 1:  # joint 1 is the floating base
+            out.update(range(model.joints[j].idx_v, model.joints[j].idx_v + model.joints[j].nv))
+            j = model.parents[j]
+    return np.array(sorted(out), dtype=int)
+
+
+class AccelerationCapacity:
+    r"""Per-cycle deceleration figures of the robot's rows (module docstring).
+
+    Args:
+        robot: the robot model.
+        contacts: the contacts (their ``joint_id``, ``joint_to_sole`` and sole ``corners``
+            give the support polygon; a contact without corners only removes its chain).
+        tau_max: torque limits in [Nm], shape (n_joints,).
+        dt: control period in [s].
+    """
+
+    def __init__(self, robot: RobotModel, contacts: Sequence, tau_max: np.ndarray,
+                 dt: float):
+        self.robot = robot
+        self._tau_max = np.asarray(tau_max, dtype=float)
+        free = np.ones(robot.n_joints)
+        free[support_joints(robot, contacts) - 6] = 0.0
+        self._free = free  # 1 where a joint's acceleration counts
+        self._servo = 2.0 * robot.limits.v_max / (VELOCITY_REVERSAL_PERIODS * dt)
+        self._g = float(np.linalg.norm(robot.model.gravity.linear))
+        # the soles' corners in their joints' frames: (joint id, corners (4, 3)) per contact
+        self._soles = [(c.joint_id, c.corners @ c.joint_to_sole.rotation.T
+                        + c.joint_to_sole.translation)
+                       for c in contacts if hasattr(c, "corners")]
+        #: per velocity index, [unit/s^2]: 0 for the base and the joints carrying a contact
+        self.joint = np.zeros(robot.nv)
+        #: the support polygon's corners in the world, shape (k, 3) (k = 0: no contact)
+        self.corners = np.zeros((0, 3))
+        self._com = np.zeros(3)
+
+    def update(self, kin: KinematicsState) -> "AccelerationCapacity":
+        """The figures at ``kin`` (kinematics and dynamics updated); returns self."""
+        d = kin.data
+        a = self.joint[6:]
+        np.divide(self._tau_max - np.abs(d.nle[6:]), np.diagonal(d.M)[6:], out=a)
+        np.minimum(a, self._servo, out=a)
+        np.maximum(a, 0.0, out=a)
+        a *= self._free
+        if self._soles:
+            placements = [d.oMi[j] for j, _ in self._soles]
+            self.corners = np.concatenate([P @ o.rotation.T + o.translation for o, (_, P) in
+                                           zip(placements, self._soles, strict=True)])
+        self._com = d.com[0].copy()
+        return self
+
+    def along(self, J: np.ndarray) -> np.ndarray:
+        r"""Rows' figures :math:`\|J \odot a\|_2` in [unit/s^2], shape (m,), for J (m, nv)."""
+        return np.sqrt(np.square(J) @ np.square(self.joint))
+
+    def com_rows(self, normals: np.ndarray) -> np.ndarray | None:
+        r"""Deceleration of CoM rows :math:`h_k = n_k^T c_{xy} - b_k` the ZMP allows, (m,).
+
+        With the CoM at height z above the soles, no vertical acceleration and no change of
+        angular momentum (the linear inverted pendulum), the ZMP is
+        :math:`p = c_{xy} - (z / g)\, \ddot c_{xy}`, so the row's deceleration
+        :math:`n_k^T \ddot c_{xy}` reaches :math:`(g / z)\,(n_k^T c_{xy} - n_k^T p)`, largest
+        with the ZMP at the support polygon's corner furthest along :math:`-n_k`:
+
+        .. math:: a_k = s\,\frac{g}{z}\,\bigl(n_k^T c_{xy} - \min_{p \in S} n_k^T p\bigr)
+
+        with s = :data:`ZMP_ROOM_SHARE`. None without contacts (no support polygon).
+        """
+        if not self.corners.size:
+            return None
+        c = self._com
+        z = max(c[2] - float(self.corners[:, 2].mean()), MIN_COM_HEIGHT)
+        room = normals @ c[:2] - (normals @ self.corners[:, :2].T).min(axis=1)
+        return ZMP_ROOM_SHARE * self._g / z * np.maximum(room, 0.0)

@@ -1,0 +1,130 @@
+"""The robot's deceleration figures per row, against independent computations (Pinocchio RNEA)."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from controller_pkg.config import build_contacts, build_controller
+from controller_pkg.constraints import ComPolygon, JointPositionBounds
+from controller_pkg.constraints.acceleration_capacity import (
+    VELOCITY_REVERSAL_PERIODS,
+    ZMP_ROOM_SHARE,
+    AccelerationCapacity,
+)
+from controller_pkg.kinematics import make_kinematics, update_dynamics
+from controller_pkg.robot_model import RobotModel
+
+DT = 0.005
+
+
+@pytest.fixture(scope="module")
+def standing():
+    robot = RobotModel.jvrc1()
+    contacts = build_contacts(robot, {})
+    kin = update_dynamics(robot, make_kinematics(robot, robot.q_reference.copy(),
+                                                 np.zeros(robot.nv)))
+    capacity = AccelerationCapacity(robot, contacts, robot.limits.tau_max, DT).update(kin)
+    return robot, kin, capacity
+
+
+def zmp_of(robot, q, vdot, ground_z):
+    """ZMP on the ground of the contact wrench that RNEA needs for (q, v = 0, vdot)."""
+    data = robot.model.createData()
+    tau = pin.rnea(robot.model, data, q, np.zeros(robot.nv), vdot)
+    wrench = data.oMi[1].act(pin.Force(tau[:6]))  # base wrench, in the world at its origin
+    F, M = wrench.linear, wrench.angular
+    return np.array([(ground_z * F[0] - M[1]) / F[2], (M[0] + ground_z * F[1]) / F[2]])
+
+
+@pytest.mark.parametrize("angle", np.deg2rad([0.0, 90.0, 180.0, 270.0, 30.0, 225.0]))
+def test_com_figure_puts_the_rnea_zmp_on_the_support_edge(standing, angle):
+    """Accelerating the CoM at the full figure (no share) along a row's normal, with no
+    vertical acceleration and no change of angular momentum, needs a contact wrench whose ZMP
+    (from RNEA, independent of the pendulum formula) is on the support polygon's furthest
+    corner along -n."""
+    robot, kin, capacity = standing
+    n = np.array([np.cos(angle), np.sin(angle)])
+    a = capacity.com_rows(n[None])[0] / ZMP_ROOM_SHARE
+    assert 0.3 < a < 3.0  # JVRC-1 half-sitting: a few tenths of g times room over height
+    data = robot.model.createData()
+    Ag = pin.computeCentroidalMap(robot.model, data, kin.q)
+    mass = pin.computeTotalMass(robot.model)
+    hdot = np.concatenate([mass * a * np.append(n, 0.0), np.zeros(3)])
+    vdot = np.linalg.lstsq(Ag, hdot, rcond=None)[0]  # CoM and angular momentum exact
+    ground = float(capacity.corners[:, 2].mean())
+    p = zmp_of(robot, kin.q, vdot, ground)
+    edge = (capacity.corners[:, :2] @ n).min()
+    assert n @ p == pytest.approx(edge, abs=1e-6)
+    # the CoM decelerates the row h = n^T c - b at a: d/dt^2 (n^T c) = +a
+    pin.centerOfMass(robot.model, data, kin.q, np.zeros(robot.nv), vdot)
+    assert n @ data.acom[0][:2] == pytest.approx(a, rel=1e-6)
+
+
+def test_com_rows_of_a_polygon_follow_its_normals(standing):
+    robot, kin, capacity = standing
+    c = kin.data.com[0][:2]
+    square = c + 0.03 * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]])
+    geometry = ComPolygon("p", robot, square)
+    rows = geometry.evaluate(robot, kin, 0.0)
+    a = geometry.achievable_deceleration(rows, capacity)
+    expected = capacity.com_rows(geometry.normals)
+    np.testing.assert_allclose(a, expected)
+    # JVRC-1's CoM is nearer the heels: least room for the ZMP behind it, which the back
+    # edge's row (normal +x, the CoM moving backwards) needs to decelerate
+    back = int(np.argmax(geometry.normals @ np.array([1.0, 0.0])))
+    assert a[back] == a.min()
+
+
+def test_joint_figures_are_the_torque_left_after_gravity_over_the_inertia(standing):
+    robot, kin, capacity = standing
+    data = robot.model.createData()
+    nle = pin.rnea(robot.model, data, kin.q, np.zeros(robot.nv), np.zeros(robot.nv))
+    for name in ("R_SHOULDER_P", "L_SHOULDER_R", "R_ELBOW_P", "WAIST_P"):
+        j = 6 + robot.joint_index(name)
+        a = capacity.joint[j]
+        servo = 2 * robot.limits.v_max[j - 6] / (VELOCITY_REVERSAL_PERIODS * DT)
+        if a < servo:
+            # driving joint j alone at a against gravity takes the whole torque limit (RNEA)
+            vdot = np.zeros(robot.nv)
+            vdot[j] = a * np.sign(nle[j])  # the direction in which gravity resists
+            tau = pin.rnea(robot.model, data, kin.q, np.zeros(robot.nv), vdot)
+            assert abs(tau[j]) == pytest.approx(robot.limits.tau_max[j - 6], rel=1e-9)
+        else:
+            assert a == pytest.approx(servo)
+    # the base and the legs (they carry the feet) give nothing; the wrist is servo-limited
+    legs = [6 + robot.joint_index(f"{s}_{j}") for s in "LR"
+            for j in ("HIP_P", "HIP_R", "HIP_Y", "KNEE", "ANKLE_R", "ANKLE_P")]
+    assert not capacity.joint[:6].any() and not capacity.joint[legs].any()
+    wrist = robot.joint_index("R_WRIST_Y")
+    assert capacity.joint[6 + wrist] == pytest.approx(
+        2 * robot.limits.v_max[wrist] / (VELOCITY_REVERSAL_PERIODS * DT))
+
+
+def test_row_figures_combine_the_joints_in_the_inscribed_ellipsoid(standing):
+    robot, kin, capacity = standing
+    bounds = JointPositionBounds("j", robot, ["R_SHOULDER_P", "R_ELBOW_P"])
+    rows = bounds.evaluate(robot, kin, 0.0)
+    a = bounds.achievable_deceleration(rows, capacity)
+    i, k = 6 + robot.joint_index("R_SHOULDER_P"), 6 + robot.joint_index("R_ELBOW_P")
+    np.testing.assert_allclose(a, capacity.joint[[i, k, i, k]])
+    J = np.zeros((1, robot.nv))
+    J[0, [i, k]] = 0.3, -0.2
+    both = capacity.along(J)[0]
+    single = max(0.3 * capacity.joint[i], 0.2 * capacity.joint[k])
+    assert single < both < 0.3 * capacity.joint[i] + 0.2 * capacity.joint[k]
+
+
+def test_the_builder_gives_every_constraint_its_figure():
+    cfg = {"tasks": {"posture": {"type": "posture", "kp": 10.0}},
+           "constraints": {"arm": {"type": "joint_position", "joints": ["R_ELBOW_P"],
+                                   "formulation": {"type": "adaptive_gains", "h_d": 0.1}}}}
+    controller = build_controller(cfg)
+    robot, builder = controller.robot, controller.builder
+    kin = update_dynamics(robot, make_kinematics(robot, robot.q_reference.copy(),
+                                                 np.zeros(robot.nv)))
+    problem = builder.build(kin, 0.0)
+    (arm, _), (balance, _) = problem.constraint_rows
+    j = 6 + robot.joint_index("R_ELBOW_P")
+    np.testing.assert_allclose(arm.a_max, builder.capacity.joint[j])
+    np.testing.assert_allclose(balance.a_max, builder.capacity.com_rows(
+        builder.constraints[1].geometry.normals))
