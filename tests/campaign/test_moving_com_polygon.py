@@ -1,0 +1,38 @@
+"""Adaptive gains on moving CoM polygons (issue 11 items 2-3), played in lockstep on JVRC-1.
+
+The three ``com_polygon_moving`` scenarios of the seed-0 campaign (30 x 4 s, the benchmark's):
+a hand reaches far ahead while the CoM rectangle slides 1-2.5 cm in x. Before every latch kept
+within the row's achievable deceleration, the bound events' re-latches asked the CoM for up to
+3.7 m/s^2 (the ZMP allows about 0.4-0.8): _004 and _013 fell (85 and 191 held cycles).
+"""
+
+import functools
+
+import pytest
+
+from controller_pkg.campaign import generate, run_lockstep, score_run
+from controller_pkg.campaign.claims_table import ADAPTIVE
+from controller_pkg.scenario import parse_scenario
+
+SEED, N, DURATION = 0, 30, 4.0
+
+
+@functools.cache
+def moving_polygons():
+    return {g.name: g for g in generate(N, SEED, DURATION)
+            if g.scenario_class == "com_polygon_moving"}
+
+
+@pytest.mark.parametrize("name", ["com_polygon_moving_004", "com_polygon_moving_013",
+                                  "com_polygon_moving_022"])
+def test_adaptive_gains_stay_up_on_a_moving_com_polygon(name):
+    g = moving_polygons()[name]
+    s = score_run(run_lockstep(parse_scenario(g.raw, ADAPTIVE)), g.scenario_class,
+                  g.compatible)
+    print(f"{name}: fell {s.fell}, tilt {s.max_tilt:.3f} rad, QP failures {s.qp_failures}, "
+          f"relaxed {s.relaxed_cycles}, violation {s.violation_m}, tracking {s.tracking_m}, "
+          f"HF {s.hf_chattering:.3g}")
+    assert not s.fell
+    assert s.qp_failures == 0 and s.relaxed_cycles == 0  # never asked beyond the robot
+    # measured 1.5, 2.5 and 2.5 mm from the ground truth (the estimate lags it by about 0.7)
+    assert s.violation_m is not None and s.violation_m <= 3e-3
