@@ -11,6 +11,8 @@ and 3.6 (viability); sign changes of the true velocity while active and moving 0
 about 2/s (damper) and 21/s (viability; viability also violates by about 0.25 mrad).
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -26,11 +28,13 @@ VEL_FLOOR = 0.02  # [rad/s]: about the finite-difference velocity noise (RES / D
 
 
 def simulate(form, seed=0, *, duration=3.0, kp_s=1e4, kd_s=200.0, P=25.0, D=10.0,
-             target=TARGET, from_measured=False, bound_events=()):
+             target=TARGET, from_measured=False, bound_events=(), a_robot=np.inf):
     """Closed loop; returns per-1 ms arrays (q, qd, qdd, active, bound) of the true joint.
 
     ``from_measured``: integrate q*, qd* from the measured state instead of the reference.
     ``bound_events``: (t [s], new q_max, rate [rad/s]) commands, as a BoundCommand moves it.
+    ``a_robot``: the actuator's acceleration limit [rad/s^2]: the QP's qdd is clipped to it
+    (a row asking more is relaxed) and the rows carry it as their ``a_max``.
     """
     rng = np.random.default_rng(seed)
     q = qd = 0.0
@@ -50,9 +54,10 @@ def simulate(form, seed=0, *, duration=3.0, kp_s=1e4, kd_s=200.0, P=25.0, D=10.0
         q_prev = q_meas
         u = -P * (q_meas - target) - D * qd_meas
         c = ConstraintRows(ConstraintKind.POSITION, b - q_meas, bd - qd_meas, J, drift,
-                           np.array([q_meas]), b, bd, ("q:upper",))
+                           np.array([q_meas]), b, bd, ("q:upper",), np.array([a_robot]))
         rows = form.rows(c, DT)
         qdd = min(u, -rows.lower[0])  # J qdd >= lower with J = -1 (lower = -inf: no clip)
+        qdd = float(np.clip(qdd, -a_robot, a_robot))
         if from_measured:
             q_ref, qd_ref = q_meas + qd_meas * DT + 0.5 * qdd * DT**2, qd_meas + qdd * DT
         else:  # from the previous reference, not measured
@@ -153,3 +158,44 @@ def test_adaptive_gains_follow_a_bound_moving_into_the_state(seed):
     assert np.all(b[-1] - q[-500:] > -3 * NOISE)  # and held once it stopped
     assert form.gains[1][0] < 20.0  # relaxed at the ramp's end (1/dt-limited Kv: 258 1/s)
     assert rms_a < 0.5 * results["damper"][1]
+
+
+class Recorded:
+    """A formulation whose rows' lower bounds (the deceleration asked) are recorded."""
+
+    def __init__(self, form):
+        self.form, self.asked = form, []
+
+    def rows(self, c, dt):
+        out = self.form.rows(c, dt)
+        self.asked.append(out.lower[0] if out.active[0] else -np.inf)
+        return out
+
+
+def test_a_fast_approach_on_a_weak_actuator_stops_within_the_budget():
+    """A task aiming 1 rad beyond the bound (P 100, D 20) drives the joint at about 3.9 rad/s
+    towards it; the actuator gives at most 40 rad/s^2. With the robot's figure in the rows,
+    the row activates where eq. 27 asks 40 (about 0.38 rad away, not at h_d = 0.1), asks at
+    most that (measured 40.3: the nonlinear gains grow after the latch) and the joint stops
+    at the bound (0.03 mrad, the encoder's quantization). Without it, eq. 27 at h_d asks
+    about 1100 rad/s^2, the actuator saturates and the joint goes 0.24 rad past the bound."""
+    a_robot, drive = 40.0, {"P": 100.0, "D": 20.0, "target": Q_MAX + 1.0}
+    budget = Recorded(AdaptiveGains(H_D))
+    q, *_ = simulate(budget, 0, a_robot=a_robot, **drive).T
+    blind = Recorded(AdaptiveGains(H_D))
+    q_blind, *_ = simulate(_blind(blind), 0, a_robot=a_robot, **drive).T
+    asked, asked_blind = max(budget.asked), max(blind.asked)
+    viol, viol_blind = float((q - Q_MAX).max()), float((q_blind - Q_MAX).max())
+    print(f"budget: asked {asked:.1f}, violation {1e3 * viol:.2f} mrad; without: asked "
+          f"{asked_blind:.1f}, violation {1e3 * viol_blind:.1f} mrad")
+    assert asked <= 1.05 * a_robot and viol < RES  # within the encoder's resolution
+    assert asked_blind > 10 * a_robot and viol_blind > 0.1
+
+
+def _blind(recorded):
+    """The same formulation, not told the robot's figure (rows' a_max removed)."""
+    class Blind:
+        def rows(self, c, dt):
+            return recorded.rows(dataclasses.replace(c, a_max=None), dt)
+    return Blind()
+
