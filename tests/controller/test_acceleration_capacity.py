@@ -23,7 +23,9 @@ def standing():
     contacts = build_contacts(robot, {})
     kin = update_dynamics(robot, make_kinematics(robot, robot.q_reference.copy(),
                                                  np.zeros(robot.nv)))
-    capacity = AccelerationCapacity(robot, contacts, robot.limits.tau_max, DT).update(kin)
+    capacity = AccelerationCapacity(robot, contacts, robot.limits.tau_max, DT)
+    capacity.reset(kin)
+    capacity.update(kin)
     return robot, kin, capacity
 
 

@@ -20,14 +20,15 @@ the state at the latch; this module says how much the robot can give, per row, f
   the box's corner would need every joint at its limit at once, and the inertia couples them);
 - a CoM row (:meth:`com_rows`) gets what the ZMP allows, see there.
 
-The figures are computed once per cycle (:meth:`update`, O(nv)) and per row in O(nv).
+The figures are computed once per cycle (:meth:`update`, O(nv)) and per row in O(nv); the
+support polygon once per (re)start (:meth:`reset`).
 """
 
 from collections.abc import Sequence
 
 import numpy as np
 
-from controller_pkg.kinematics import KinematicsState
+from controller_pkg.kinematics import KinematicsState, make_kinematics
 from controller_pkg.robot_model import RobotModel
 
 #: Control periods in which a joint may reverse its whole velocity range (-v_max to v_max).
@@ -56,7 +57,8 @@ class AccelerationCapacity:
     Args:
         robot: the robot model.
         contacts: the contacts (their ``joint_id``, ``joint_to_sole`` and sole ``corners``
-            give the support polygon; a contact without corners only removes its chain).
+            give the support polygon, taken at the reference configuration until
+            :meth:`reset`; a contact without corners only removes its chain).
         tau_max: torque limits in [Nm], shape (n_joints,).
         dt: control period in [s].
     """
@@ -78,7 +80,22 @@ class AccelerationCapacity:
         self.joint = np.zeros(robot.nv)
         #: the support polygon's corners in the world, shape (k, 3) (k = 0: no contact)
         self.corners = np.zeros((0, 3))
-        self._com = np.zeros(3)
+        self._corners_xy_T, self._ground = np.zeros((2, 0)), 0.0
+        self._g_over_z = 0.0  # g over the CoM's height above the soles [1/s^2]
+        self._com_xy = np.zeros(2)
+        self.reset(make_kinematics(robot, robot.q_reference.copy(), np.zeros(robot.nv)))
+
+    def reset(self, kin: KinematicsState) -> None:
+        """Take the support polygon from the soles at ``kin``, at each (re)start.
+
+        The feet in contact do not move while standing (as for :class:`SupportPolygon`).
+        """
+        d = kin.data
+        if self._soles:
+            self.corners = np.concatenate([P @ d.oMi[j].rotation.T + d.oMi[j].translation
+                                           for j, P in self._soles])
+            self._corners_xy_T = self.corners[:, :2].T.copy()
+            self._ground = float(self.corners[:, 2].mean())
 
     def update(self, kin: KinematicsState) -> "AccelerationCapacity":
         """The figures at ``kin`` (kinematics and dynamics updated); returns self."""
@@ -88,11 +105,9 @@ class AccelerationCapacity:
         np.minimum(a, self._servo, out=a)
         np.maximum(a, 0.0, out=a)
         a *= self._free
-        if self._soles:
-            placements = [d.oMi[j] for j, _ in self._soles]
-            self.corners = np.concatenate([P @ o.rotation.T + o.translation for o, (_, P) in
-                                           zip(placements, self._soles, strict=True)])
-        self._com = d.com[0].copy()
+        com = d.com[0]
+        self._g_over_z = self._g / max(com[2] - self._ground, MIN_COM_HEIGHT)
+        self._com_xy = com[:2].copy()
         return self
 
     def along(self, J: np.ndarray) -> np.ndarray:
@@ -114,7 +129,5 @@ class AccelerationCapacity:
         """
         if not self.corners.size:
             return None
-        c = self._com
-        z = max(c[2] - float(self.corners[:, 2].mean()), MIN_COM_HEIGHT)
-        room = normals @ c[:2] - (normals @ self.corners[:, :2].T).min(axis=1)
-        return ZMP_ROOM_SHARE * self._g / z * np.maximum(room, 0.0)
+        room = normals @ self._com_xy - (normals @ self._corners_xy_T).min(axis=1)
+        return (ZMP_ROOM_SHARE * self._g_over_z) * np.maximum(room, 0.0)

@@ -189,6 +189,7 @@ class AdaptiveGains(Formulation):
     """
 
     formulation_name = "adaptive_gains"
+    reads_achievable_deceleration = True
 
     def __init__(
         self, h_d: float, *, xi: float = 1.2, phi_p: float | None = None,

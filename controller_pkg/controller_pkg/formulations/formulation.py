@@ -40,6 +40,8 @@ class Formulation(ABC):
     """
 
     formulation_name: str = ""
+    #: whether :meth:`rows` reads ``c.a_max`` (the builder computes it only then)
+    reads_achievable_deceleration: bool = False
 
     @abstractmethod
     def rows(self, c: ConstraintRows, dt: float) -> FormulationRows:

@@ -86,6 +86,8 @@ class QpBuilder:
             raise ConfigurationError("qp.tau_max", f"expected {robot.n_joints} values > 0")
         self.tau_max = tau_max.copy()
         self.capacity = AccelerationCapacity(robot, self.contacts, self.tau_max, self.dt)
+        self._read_capacity = any(p.formulation.reads_achievable_deceleration
+                                  for p in self.constraints)
         self._allocate()
 
     def _allocate(self) -> None:
@@ -165,6 +167,7 @@ class QpBuilder:
         """Restart: tasks take their hold targets, formulations forget their state."""
         for task in self.tasks:
             task.reset(self.robot, kin)
+        self.capacity.reset(kin)
         for p in self.constraints:
             p.geometry.reset(self.robot, kin)
             p.formulation.reset()
@@ -226,14 +229,16 @@ class QpBuilder:
         for terms, cols in joint_terms:
             diagonal[cols] += terms.weight
             g[cols] -= terms.weight * (terms.desired - terms.drift)
-        # constraint rows (10): J_h vdot >= lower, each with what the robot can give it
+        # constraint rows (10): J_h vdot >= lower, with what the robot can give each row
+        # for the formulations that read it
         evaluated = []
-        capacity = self.capacity.update(kin)
+        capacity = self.capacity.update(kin) if self._read_capacity else None
         for p, (_, i0, i1) in zip(self.constraints, lay.in_blocks[self._n_contact_blocks + 1:],
                                   strict=True):
             rows = p.geometry.evaluate(robot, kin, t)
-            rows = dataclasses.replace(
-                rows, a_max=p.geometry.achievable_deceleration(rows, capacity))
+            if p.formulation.reads_achievable_deceleration:
+                rows = dataclasses.replace(
+                    rows, a_max=p.geometry.achievable_deceleration(rows, capacity))
             frows = p.formulation.rows(rows, self.dt)
             C[i0:i1, :nv] = rows.J
             np.maximum(frows.lower, -QP_INFINITY, out=l[i0:i1])
