@@ -53,8 +53,10 @@ def activation_gains(
         = \frac{2 f_v (-\dot h_0)\, r - f_p (1 - s) h_0\, r^2}{1 + s}
 
     (at eq. 27's slope with f = 1: :math:`\dot h_0^2 / h_0`, twice the least constant
-    deceleration that stops within h0). It grows with r up to far beyond eq. 27's slope, so
-    when the rule above asks more than ``a_max``, r is lowered to the smallest root of
+    deceleration that stops within h0). It grows with r up to
+    :math:`r^* = f_v |\dot h_0| / (f_p (1 - s) h_0)` (2.2 times eq. 27's slope for equal
+    factors; for h0 <= 0 without end), so when the rule above asks more than ``a_max``, r is
+    lowered to the smallest root of
     :math:`a(r) = a_{max}`,
 
     .. math:: r = \frac{2 C}{B + \sqrt{B^2 - 4 A C}}, \quad A = f_p (1 - s) h_0,\;
