@@ -105,8 +105,9 @@ def activation_gains(
         over = (B * r - A * r * r) > a_max * (1.0 + s)  # the rule's gains ask too much
         if over.any():
             C = np.where(over, a_max, 0.0) * (1.0 + s)
-            den = B + np.sqrt(np.maximum(B * B - 4.0 * A * C, 0.0))  # > 0 where over
-            r = np.where(over, 2.0 * C / np.where(over, den, 1.0), r)
+            den = B + np.sqrt(np.maximum(B * B - 4.0 * A * C, 0.0))  # 0 only where C = 0
+            budget = np.divide(2.0 * C, den, out=np.zeros_like(den), where=over & (den > 0.0))
+            r = np.where(over, budget, r)
     kv = 2.0 * r / (1.0 + s)
     kp = (kv / (2.0 * xi)) ** 2
     return kp, kv
