@@ -333,9 +333,10 @@ def test_the_robots_figure_activates_fast_approaches_early():
 def test_a_row_the_robot_cannot_decelerate_is_asked_nothing():
     """a_max = 0 (a CoM on its support polygon's edge): no deceleration asked, never NaN gains;
     a violated row already leaving its bound keeps its gains (it asks no deceleration)."""
-    h0, hd0 = np.array([-0.01, 0.0, 0.02, -0.01]), np.array([0.1, -0.1, -0.3, -0.2])
+    h0 = np.array([-0.01, 0.0, 0.02, -0.01, -0.01])
+    hd0 = np.array([0.1, -0.1, -0.3, -0.2, 0.001])  # the last leaves too slowly: asks > 0
     with np.errstate(all="raise"):
-        kp, kv = activation_gains(h0, hd0, 0.04, 1.2, 5.0, 1 / DT, np.zeros(4))
+        kp, kv = activation_gains(h0, hd0, 0.04, 1.2, 5.0, 1 / DT, np.zeros(5))
     assert np.all(asked(h0, hd0, kp, kv) <= 0.0)
     np.testing.assert_array_equal(kv[1:], 0.0)
     assert kv[0] == activation_gains(h0, hd0, 0.04, 1.2, 5.0, 1 / DT)[1][0] > 0.0
