@@ -3,7 +3,7 @@
 The three ``com_polygon_moving`` scenarios of the seed-0 campaign (30 x 4 s, the benchmark's):
 a hand reaches far ahead while the CoM rectangle slides 1-2.5 cm in x. Before every latch kept
 within the row's achievable deceleration, the bound events' re-latches asked the CoM for up to
-3.7 m/s^2 (the ZMP allows about 0.4-0.8): _004 and _013 fell (85 and 191 held cycles).
+3.7 m/s^2 (the ZMP allows about 0.7-1.3): _004 and _013 fell (85 and 191 held cycles).
 """
 
 import functools
@@ -34,5 +34,6 @@ def test_adaptive_gains_stay_up_on_a_moving_com_polygon(name):
           f"HF {s.hf_chattering:.3g}")
     assert not s.fell
     assert s.qp_failures == 0 and s.relaxed_cycles == 0  # never asked beyond the robot
-    # measured 1.5, 2.5 and 2.5 mm from the ground truth (the estimate lags it by about 0.7)
-    assert s.violation_m is not None and s.violation_m <= 3e-3
+    # the issue's target; measured 1.4, 1.2 and 1.2 mm from the ground truth (2.5 mm with
+    # half the ZMP's room instead of 80 %)
+    assert s.violation_m is not None and s.violation_m <= 2e-3

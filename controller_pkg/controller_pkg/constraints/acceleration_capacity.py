@@ -34,8 +34,10 @@ from controller_pkg.robot_model import RobotModel
 #: Control periods in which a joint may reverse its whole velocity range (-v_max to v_max).
 VELOCITY_REVERSAL_PERIODS = 4
 #: Share of the ZMP's room a CoM row may use to decelerate; the rest is kept for the tasks'
-#: own CoM motion and the model's errors (a ZMP on the sole's edge tips the foot).
-ZMP_ROOM_SHARE = 0.5
+#: own CoM motion and the model's errors (a ZMP on the sole's edge tips the foot). Measured on
+#: the seed-0 campaign's moving CoM polygons (4 s, JVRC-1): 0.5 left them 1.5-2.5 mm out,
+#: 0.8 1.2-1.4 mm, with no relaxed cycle and no fall either way.
+ZMP_ROOM_SHARE = 0.8
 #: Smallest CoM height above the soles used in the ZMP figure [m] (a fallen robot's rows).
 MIN_COM_HEIGHT = 0.05
 
