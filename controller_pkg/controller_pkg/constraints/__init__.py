@@ -12,9 +12,12 @@ bound, -1 upper bound) and the bound's derivative. A formulation (``controller_p
 turns the rows into QP rows on vdot; any geometry composes with any formulation.
 
 ``GEOMETRIES`` maps a config's geometry type to its class; each class has
-``from_config(name, robot, cfg)``.
+``from_config(name, robot, cfg)``. Each geometry also says what deceleration the robot can
+give its rows (``achievable_deceleration``, from :class:`AccelerationCapacity`), which the
+rows carry as ``a_max`` for the formulations that read it.
 """
 
+from controller_pkg.constraints.acceleration_capacity import AccelerationCapacity
 from controller_pkg.constraints.bound import Bound
 from controller_pkg.constraints.cartesian_box import CartesianBox
 from controller_pkg.constraints.collision_distance import CollisionDistance
@@ -42,6 +45,7 @@ GEOMETRIES: dict[str, type[ConstraintGeometry]] = {
 
 __all__ = [
     "GEOMETRIES",
+    "AccelerationCapacity",
     "Bound",
     "CartesianBox",
     "CollisionDistance",
