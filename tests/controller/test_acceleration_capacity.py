@@ -1,5 +1,7 @@
 """The robot's deceleration figures per row, against independent computations (Pinocchio RNEA)."""
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -130,3 +132,13 @@ def test_the_builder_gives_every_constraint_its_figure():
     np.testing.assert_allclose(arm.a_max, builder.capacity.joint[j])
     np.testing.assert_allclose(balance.a_max, builder.capacity.com_rows(
         builder.constraints[1].geometry.normals))
+
+
+def test_rows_with_a_max_keep_every_other_field(standing):
+    robot, kin, capacity = standing
+    rows = JointPositionBounds("j", robot, ["R_ELBOW_P"]).evaluate(robot, kin, 0.0)
+    a = np.array([1.0, 2.0])
+    out = rows.with_a_max(a)
+    assert out.a_max is a
+    assert all(getattr(out, f.name) is getattr(rows, f.name)
+               for f in dataclasses.fields(rows) if f.name != "a_max")

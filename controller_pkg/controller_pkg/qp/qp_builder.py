@@ -1,6 +1,5 @@
 """Assembly of the whole-body QP from tasks, contacts and constraints."""
 
-import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
@@ -237,8 +236,7 @@ class QpBuilder:
                                   strict=True):
             rows = p.geometry.evaluate(robot, kin, t)
             if p.formulation.reads_achievable_deceleration:
-                rows = dataclasses.replace(
-                    rows, a_max=p.geometry.achievable_deceleration(rows, capacity))
+                rows = rows.with_a_max(p.geometry.achievable_deceleration(rows, capacity))
             frows = p.formulation.rows(rows, self.dt)
             C[i0:i1, :nv] = rows.J
             np.maximum(frows.lower, -QP_INFINITY, out=l[i0:i1])
