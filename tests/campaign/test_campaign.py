@@ -113,10 +113,11 @@ def test_adaptive_gains_chatter_less_than_every_baseline(campaign):
         assert r <= target
 
 
-@pytest.mark.xfail(strict=True, reason="HF chattering median adaptive/velocity_damper is 0.17 "
+@pytest.mark.xfail(strict=True, reason="HF chattering median adaptive/velocity_damper is 0.15 "
                    "on this short campaign (2 s scenarios; 0.09 before the relaxed QP, when the "
                    "damper's failed cycles held commands); the issue's target is <= 0.1 (see "
-                   "bench_campaign for 30 x 4 s)")
+                   "bench_campaign for 30 x 4 s: there the classes whose row never binds, or "
+                   "is relaxed for every formulation, hold the median up)")
 def test_adaptive_gains_chatter_10x_less_than_the_damper(campaign):
     assert ratio_median(campaign.scores, "velocity_damper", "hf_chattering") <= 0.1
 
