@@ -9,8 +9,8 @@ import yaml
 
 from controller_pkg.config import build_controller
 from controller_pkg.errors import ControllerError
+from controller_pkg.parameter_tree import flatten
 from controller_pkg.recording import BagWriter, MessageDefinitionSource
-from controller_pkg.ros.parameter_tree import flatten
 from controller_pkg.scenario import parse_scenario
 from sim_bridge.parameters import load_robot, simulator_config, validate
 from sim_bridge.simulator import Simulator

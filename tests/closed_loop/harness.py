@@ -10,8 +10,8 @@ from rosutil import spin_until
 from sensor_msgs.msg import JointState
 
 from constraint_msgs.msg import ConstraintStateArray, ControllerStatus
+from controller_pkg.parameter_tree import flatten
 from controller_pkg.robot_model import RobotModel
-from controller_pkg.ros.parameter_tree import flatten
 from controller_pkg.ros.qp_controller import QpControllerNode
 from sim_bridge.sim_bridge_node import SimBridgeNode
 

@@ -22,7 +22,7 @@ from rosutil import spin_until
 from test_fault_injection import Wire, assert_up
 
 from constraint_msgs.msg import ControllerStatus
-from controller_pkg.ros.parameter_tree import flatten
+from controller_pkg.parameter_tree import flatten
 
 SIM = {"mode": "realtime", "diagnostics": {"period": 0.5}}
 

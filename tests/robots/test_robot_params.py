@@ -7,8 +7,8 @@ import yaml
 
 from controller_pkg.config import CONFIG_KEYS, build_controller
 from controller_pkg.errors import ConfigurationError
+from controller_pkg.parameter_tree import flatten
 from controller_pkg.robot_params import find_robot_file, load_robot_params, merged
-from controller_pkg.ros.parameter_tree import flatten
 from controller_pkg.scenario import load_scenario
 from sim_bridge.parameters import load_robot, simulator_config, validate
 

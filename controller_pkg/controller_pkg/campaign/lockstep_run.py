@@ -30,7 +30,7 @@ from controller_pkg.analysis.ground_truth import GroundTruth
 from controller_pkg.analysis.run import robot_for
 from controller_pkg.config import build_controller
 from controller_pkg.errors import ConfigurationError, ControllerError
-from controller_pkg.ros.parameter_tree import flatten
+from controller_pkg.parameter_tree import flatten
 from controller_pkg.scenario import Event, Scenario, node_parameters
 from controller_pkg.schedule import EventSchedule, seconds
 

@@ -42,12 +42,12 @@ from constraint_msgs.msg import BoundCommand, ConstraintStateArray, ControllerSt
 from controller_pkg.collision import CollisionPair, fallback_count
 from controller_pkg.config import build_controller
 from controller_pkg.errors import ConfigurationError, ControllerError
+from controller_pkg.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
 from controller_pkg.params_file import unknown_key_message, unknown_keys
 from controller_pkg.robot_model import JVRC1_FINGER_JOINTS, RobotModel
 from controller_pkg.ros import conversions as conv
 from controller_pkg.ros.command_output import INTERFACES, make_output
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
-from controller_pkg.ros.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
 from controller_pkg.ros.sensor_cdr import JointStateReader, JointStateSample, read_imu
 from controller_pkg.ros.startup import EXIT_CONFIGURATION, start_node_process
 from controller_pkg.ros.visualization_publisher import (

@@ -321,8 +321,8 @@ def _wait_for(executor, predicate, timeout: float, what: str, player=None, t0=No
 def run_in_process(scenario: Scenario, out: Path, timeout: float | None = None,
                    force: bool = False) -> Path:
     """Play ``scenario`` with every node in this process (tests); returns the bag folder."""
+    from controller_pkg.parameter_tree import flatten
     from controller_pkg.ros.mcap_recorder import McapRecorder
-    from controller_pkg.ros.parameter_tree import flatten
     from controller_pkg.ros.qp_controller import QpControllerNode
     from sim_bridge.sim_bridge_node import SimBridgeNode
 
