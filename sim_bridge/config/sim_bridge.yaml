@@ -67,8 +67,8 @@ sim_bridge:
     ros2_control.joints: [""]
     # ros2_control: topic of the imu_sensor_broadcaster's sensor_msgs/Imu
     ros2_control.imu_topic: "/imu_sensor_broadcaster/imu"
-    # largest |q* - measured q| per joint [rad]: larger steps are clamped to it and counted; 0 disables the clamp; range [0.0, 10.0]
-    command.max_step: 0.1
+    # largest |q* - measured q| per joint [rad]: a command beyond it is rejected and counted (keep it above the controller's safety.leash); 0: none; range [0.0, 10.0]
+    command.tolerance: 0.25
     # throttle of the warnings, per kind (rejection, clamp, missed deadline, late command, overrun, ...) [s]; range [0.0, 60.0]
     command.warning_period: 1.0
     # publish (noisy) joint velocities in /joint_states; off like a real encoder

@@ -1,20 +1,24 @@
 r"""What the simulated servo drivers check before they take a joint command.
 
 A command names joints (all of them or a subset, in any order) and gives q* and optionally qd*
-for them. Only a malformed command is rejected as a whole (the last valid command is held): no
-names, an unknown or repeated name, a length that does not match the names, a NaN or Inf.
-Everything else is clamped joint by joint, counted and reported, never rejected:
+for them. It is rejected as a whole (the last valid command is held) when it is malformed (no
+names, an unknown or repeated name, a length that does not match the names, a NaN or Inf) or
+when it asks a joint to be more than the tolerance :math:`s` from where the joint is
+(``far_from_measured``, both taken inside the URDF limits). Everything else is clamped joint by
+joint, counted and reported, as a servo driver limits its set-point:
 
 .. math::
-    \dot q^*_j \leftarrow \mathrm{clip}(\dot q^*_j,\ -\dot q_{max,j},\ \dot q_{max,j}), \qquad
-    q^*_j \leftarrow \mathrm{clip}\big(\mathrm{clip}(q^*_j,\ q_j - s,\ q_j + s),\
+    \dot q^*_j \leftarrow \mathrm{clip}(\dot q^*_j,\ \pm\dot q_{max,j}), \qquad
+    q^*_j \leftarrow \mathrm{clip}\big(\mathrm{clip}(q^*_j,\ a_j \pm \dot q_{max,j} T),\
     q_{min,j},\ q_{max,j}\big)
 
-with :math:`q_j` the measured joint position, :math:`s` the largest step and the URDF limits
-(the position limit wins over the step when the joint is outside its range). The step is taken
-from where the joint *is*, not from the last accepted command: a reference that drifted away is
-pulled back within ``s`` of the joint, instead of every later command being refused (which froze
-the robot for the rest of a run).
+with :math:`a_j` the target applied at the start of the control period :math:`T` and the URDF
+limits (the position limit wins). The rate limit is taken from the last *applied* target, not
+from the measured position: whatever sequence of commands arrives, from however many
+publishers, a joint's target moves at most :math:`\dot q_{max} T` per period (a clamp around
+the measured position let a stream of far commands ratchet the robot over, 0.1 rad a period).
+The tolerance is larger than the controller's own leash (0.2 rad), so its commands are never
+refused: a refused command is another publisher's, or a controller gone wrong.
 """
 
 from collections.abc import Sequence
@@ -22,13 +26,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_bridge.errors import CommandRejected
+from controller_pkg.value_checks import check_number
+from sim_bridge.errors import CommandRejected, SimulatorConfigurationError
 
 #: Classes of whole-command rejections, as counted and reported.
-REJECTION_KINDS = ("no_names", "unknown_name", "repeated_name", "length", "non_finite")
+REJECTION_KINDS = ("no_names", "unknown_name", "repeated_name", "length", "non_finite",
+                   "far_from_measured")
 
 #: Classes of per-joint clamps, as counted and reported.
-CLAMP_KINDS = ("position_limit", "velocity_limit", "step")
+CLAMP_KINDS = ("position_limit", "velocity_limit", "rate_limit")
+
+#: Relative slack of the rate limit: a command that steps exactly v_max T (the controller's own
+#: guard allows it) is not clamped by a rounding error.
+_RATE_SLACK = 1e-9
 
 #: Name lists remembered by :meth:`CommandGuard.index` (a controller sends one or two).
 _INDEX_CACHE_SIZE = 64
@@ -61,7 +71,9 @@ class CommandGuard:
         q_min: lower position limits in [rad], shape (n,) (-inf: none).
         q_max: upper position limits in [rad], shape (n,) (+inf: none).
         v_max: velocity limits in [rad/s], shape (n,) (0 or inf: none).
-        max_step: largest |q* - q| per joint in [rad] (0: no step clamp).
+        period: control period T in [s], > 0: the rate limit is v_max T per period.
+        tolerance: largest |q* - q_measured| per joint in [rad] (0: none); a command beyond it
+            is rejected.
 
     Attributes:
         rejected: whole-command rejections by kind (``REJECTION_KINDS``).
@@ -72,7 +84,7 @@ class CommandGuard:
     """
 
     def __init__(self, joint_names: Sequence[str], q_min: np.ndarray, q_max: np.ndarray,
-                 v_max: np.ndarray, max_step: float):
+                 v_max: np.ndarray, period: float, tolerance: float):
         self.joint_names = tuple(joint_names)
         self.n = len(self.joint_names)
         self._position = {name: i for i, name in enumerate(self.joint_names)}
@@ -80,9 +92,10 @@ class CommandGuard:
         self.q_max = np.asarray(q_max, dtype=float).copy()
         v = np.asarray(v_max, dtype=float)
         self.v_max = np.where((v > 0) & np.isfinite(v), v, np.inf)
-        if max_step < 0:
-            raise ValueError(f"max_step must be >= 0, got {max_step}")
-        self.max_step = float(max_step)
+        check_number(period, "period", low=0.0, low_open=True, error=SimulatorConfigurationError)
+        check_number(tolerance, "command.tolerance", low=0.0, error=SimulatorConfigurationError)
+        self.rate_step = self.v_max * float(period) * (1.0 + _RATE_SLACK)
+        self.tolerance = float(tolerance)
         self.rejected = dict.fromkeys(REJECTION_KINDS, 0)
         self.clamped = dict.fromkeys(CLAMP_KINDS, 0)
         self.last_rejection = ""
@@ -112,8 +125,8 @@ class CommandGuard:
         return idx
 
     # ------------------------------------------------------------------ values
-    def check(self, position, velocity, index: np.ndarray | None,
-              measured: np.ndarray) -> GuardedCommand:
+    def check(self, position, velocity, index: np.ndarray | None, measured: np.ndarray,
+              applied: np.ndarray) -> GuardedCommand:
         """Validate one command and clamp it.
 
         Args:
@@ -121,12 +134,15 @@ class CommandGuard:
             velocity: qd* in [rad/s], shape (m,), or None / empty for 0.
             index: model indices (from :meth:`index`); None: all joints in model order.
             measured: measured position of every joint in [rad], shape (n,).
+            applied: target of every joint applied at the start of this period in [rad],
+                shape (n,): the rate limit's origin.
 
         Returns:
             The command as it may be applied.
 
         Raises:
-            CommandRejected: wrong lengths or a non-finite value (counted).
+            CommandRejected: wrong lengths, a non-finite value, or a joint asked to be more
+                than the tolerance from where it is (counted).
         """
         count = self.n if index is None else len(index)
         position = np.asarray(position, dtype=float)
@@ -146,31 +162,37 @@ class CommandGuard:
                 bad = int(np.flatnonzero(~finite)[0])
                 raise self._reject("non_finite", f"non-finite {what} for joint "
                                                  f"'{self._name(bad, index)}'")
-        if index is None:
-            q_min, q_max, v_max = self.q_min, self.q_max, self.v_max
-        else:
-            q_min, q_max, v_max = self.q_min[index], self.q_max[index], self.v_max[index]
+        sel = slice(None) if index is None else index
+        q_min, q_max, v_max = self.q_min[sel], self.q_max[sel], self.v_max[sel]
         # np.minimum/np.maximum: several times cheaper than np.clip on 32 values
+        q = np.minimum(np.maximum(position, q_min), q_max)
+        if self.tolerance > 0:
+            # both inside the limits: a joint pushed past its limit may be commanded back to it
+            where = np.minimum(np.maximum(measured[sel], q_min), q_max)
+            far = np.abs(q - where) > self.tolerance
+            if far.any():
+                j = int(np.argmax(np.abs(q - where)))
+                raise self._reject("far_from_measured", (
+                    f"joint '{self._name(j, index)}' q* {position[j]:.4g} rad is "
+                    f"{abs(q[j] - where[j]):.4g} rad from its measured position "
+                    f"{measured[sel][j]:.4g} (tolerance {self.tolerance:g} rad)"))
         clamped, details = [], []
         qd = np.maximum(np.minimum(velocity, v_max), -v_max)
         if (qd != velocity).any():
             clamped.append("velocity_limit")
             details.append(self._largest(velocity, qd, index, "qd*", "rad/s",
                                          "velocity limit"))
-        q = np.minimum(np.maximum(position, q_min), q_max)
         if (q != position).any():
             clamped.append("position_limit")
             details.append(self._largest(position, q, index, "q*", "rad", "position limit"))
-        if self.max_step > 0:
-            q_meas = measured if index is None else measured[index]
-            leashed = np.minimum(np.maximum(q, q_meas - self.max_step), q_meas + self.max_step)
-            leashed = np.minimum(np.maximum(leashed, q_min), q_max)  # the limit wins
-            if (leashed != q).any():
-                clamped.append("step")
-                details.append(self._largest(q, leashed, index, "q*", "rad",
-                                             f"more than {self.max_step:g} rad from the "
-                                             "measured position"))
-                q = leashed
+        origin, rate = applied[sel], self.rate_step[sel]
+        limited = np.minimum(np.maximum(q, origin - rate), origin + rate)
+        limited = np.minimum(np.maximum(limited, q_min), q_max)  # the limit wins
+        if (limited != q).any():
+            clamped.append("rate_limit")
+            details.append(self._largest(q, limited, index, "q*", "rad",
+                                         "more than v_max T from the applied target"))
+            q = limited
         for kind in clamped:
             self.clamped[kind] += 1
         detail = "; ".join(details)

@@ -2,8 +2,9 @@
 
 The node declares each :class:`Param` with a ``ParameterDescriptor`` built from it, reads the
 values, and calls :func:`validate` and :func:`simulator_config`. Any bad value raises
-``SimulatorConfigurationError`` naming the parameter and its allowed range, so a params file
-with an error fails at start with that message.
+``SimulatorConfigurationError`` naming the parameter and its allowed range, in the format of
+the controller's configuration (the checks are :mod:`controller_pkg.value_checks`), so a params
+file with an error fails at start with that message.
 """
 
 import math
@@ -12,6 +13,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from controller_pkg.params_file import unknown_key_message, unknown_keys
+from controller_pkg.value_checks import (
+    check_bool,
+    check_choice,
+    check_list,
+    check_number,
+    check_string,
+)
 from sim_bridge.errors import SimulatorConfigurationError
 from sim_bridge.mujoco_model import AnkleCompliance, joint_gains
 from sim_bridge.simulator import SensorNoise, SimulatorConfig
@@ -129,8 +137,9 @@ PARAMETERS: tuple[Param, ...] = (
     Param("ros2_control.imu_topic", "/imu_sensor_broadcaster/imu",
           "ros2_control: topic of the imu_sensor_broadcaster's sensor_msgs/Imu"),
     # commands
-    Param("command.max_step", 0.1, "largest |q* - measured q| per joint [rad]: larger steps "
-          "are clamped to it and counted; 0 disables the clamp", 0.0, 10.0),
+    Param("command.tolerance", 0.25, "largest |q* - measured q| per joint [rad]: a command "
+          "beyond it is rejected and counted (keep it above the controller's safety.leash); "
+          "0: none", 0.0, 10.0),
     Param("command.warning_period", 1.0, "throttle of the warnings, per kind (rejection, "
           "clamp, missed deadline, late command, overrun, ...) [s]", 0.0, 60.0),
     # sensors
@@ -181,25 +190,21 @@ PARAMETERS: tuple[Param, ...] = (
 PARAMETER_TABLE: dict[str, Param] = {p.name: p for p in PARAMETERS}
 
 
-def _coerce(param: Param, value: Any) -> Any:
-    default = param.default
+def _checked(param: Param, value: Any) -> Any:
+    """``value`` checked against the parameter's type (that of its default) and range."""
+    default, name, error = param.default, param.name, SimulatorConfigurationError
+    if param.choices:
+        return check_choice(value, name, param.choices, error)
     if isinstance(default, bool):
-        ok = isinstance(value, bool)
-    elif isinstance(default, int):
-        ok = isinstance(value, int) and not isinstance(value, bool)
-    elif isinstance(default, float):
-        ok = isinstance(value, int | float) and not isinstance(value, bool)
-        value = float(value) if ok else value
-    elif isinstance(default, str):
-        ok = isinstance(value, str)
-    else:
-        ok = isinstance(value, list | tuple)
-        value = list(value) if ok else value
-    if not ok:
-        raise SimulatorConfigurationError(
-            param.name, f"got {value!r} of type {type(value).__name__}, expected "
-            f"{param.allowed()} ({param.description})")
-    return value
+        return check_bool(value, name, error)
+    if isinstance(default, int | float):
+        low = -math.inf if param.low is None else param.low
+        high = math.inf if param.high is None else param.high
+        return check_number(value, name, low=low, high=high,
+                            integer=isinstance(default, int), error=error)
+    if isinstance(default, str):
+        return check_string(value, name, error=error)
+    return check_list(value, name, error)
 
 
 def validate(values: Mapping[str, Any]) -> dict[str, Any]:
@@ -218,19 +223,7 @@ def validate(values: Mapping[str, Any]) -> dict[str, Any]:
     if unknown:
         raise SimulatorConfigurationError(unknown[0], unknown_key_message(
             unknown[0], PARAMETER_TABLE, "sim_bridge parameter"))
-    out = {}
-    for param in PARAMETERS:
-        value = _coerce(param, values.get(param.name, param.default))
-        if isinstance(value, float) and not math.isfinite(value):
-            raise SimulatorConfigurationError(param.name, f"{value} is not finite")
-        if param.low is not None and value < param.low or \
-                param.high is not None and value > param.high:
-            raise SimulatorConfigurationError(
-                param.name, f"{value} is outside its {param.allowed()} ({param.description})")
-        if param.choices and value not in param.choices:
-            raise SimulatorConfigurationError(
-                param.name, f"'{value}' is not {param.allowed()}")
-        out[param.name] = value
+    out = {p.name: _checked(p, values.get(p.name, p.default)) for p in PARAMETERS}
     if len(out["initial_posture.joints"]) != len(out["initial_posture.positions"]):
         raise SimulatorConfigurationError(
             "initial_posture.positions", f"has {len(out['initial_posture.positions'])} values "
@@ -275,7 +268,7 @@ def simulator_config(values: Mapping[str, Any], joint_names) -> SimulatorConfig:
         kp=kp, kv=kv, armature=arm,
         physics_rate=values["physics_rate"], control_rate=values["control_rate"],
         initial_posture=initial_posture(values), settle_time=values["settle_time"],
-        actuation_delay=values["actuation_delay"], max_command_step=values["command.max_step"],
+        actuation_delay=values["actuation_delay"], command_tolerance=values["command.tolerance"],
         noise=SensorNoise(
             encoder_resolution=values["noise.encoder_resolution"],
             encoder_noise_std=values["noise.encoder_std"],

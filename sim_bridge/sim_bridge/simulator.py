@@ -11,9 +11,10 @@ with :math:`\dot q^* = 0` (a servo whose set-point stream stopped holds position
 would keep pushing the joint away). :meth:`Simulator.substep` advances one physics step under a
 reference the caller computes (the real-time driver's late commands and extrapolation).
 
-Commands go through a :class:`~sim_bridge.command_guard.CommandGuard` (position and velocity
-limits of the URDF, largest step from the *measured* joint position): malformed commands are
-rejected, the rest clamped and counted.
+Commands go through a :class:`~sim_bridge.command_guard.CommandGuard`: malformed ones, and
+those asking a joint to be far from where it is, are rejected; the rest are clamped to the URDF
+limits and rate-limited from the target applied at the start of the period (``applied``), and
+counted.
 
 The sensors are read at the end of the period, as a real robot's drivers
 would sample them: quantized noisy encoders (no velocity unless asked for), an IMU (orientation,
@@ -70,8 +71,8 @@ class SimulatorConfig:
         initial_posture: joint positions in [rad] by name; joints not listed at 0.
         settle_time: sim time in [s] spent holding the initial posture before state 0.
         actuation_delay: control periods between a command's arrival and its application.
-        max_command_step: largest |q* - q_measured| per joint in [rad]; larger steps are
-            clamped (0: no clamp).
+        command_tolerance: largest |q* - q_measured| per joint in [rad]; a command beyond it
+            is rejected (0: none). Larger than the controller's leash.
         noise: sensor flaws.
         seed: seed of the noise generator (None: from the OS).
         foot_joints: joints whose child bodies are the feet.
@@ -90,7 +91,7 @@ class SimulatorConfig:
     initial_posture: Mapping[str, float] | None = None
     settle_time: float = 1.0
     actuation_delay: int = 0
-    max_command_step: float = 0.1
+    command_tolerance: float = 0.25
     noise: SensorNoise = field(default_factory=SensorNoise)
     seed: int | None = 0
     foot_joints: tuple[str, ...] = ("L_ANKLE_P", "R_ANKLE_P")
@@ -223,7 +224,7 @@ class Simulator:
         self._zero = np.zeros(self.n)
         limits = robot.limits
         self.guard = CommandGuard(self.joint_names, limits.q_min, limits.q_max, limits.v_max,
-                                  config.max_command_step)
+                                  self.control_period, config.command_tolerance)
         self.timestep = timestep
         self.step_count = 0
         self.substep_count = 0
@@ -261,6 +262,7 @@ class Simulator:
         mujoco.mj_forward(m, d)
         self.command_position = self.q_initial.copy()
         self.command_velocity = np.zeros(self.n)
+        self.applied = self.command_position
         self._fresh[:] = False
         self.substep_count = 0
         self._pipeline = deque((self.command_position, self.command_velocity)
@@ -307,7 +309,8 @@ class Simulator:
         Raises:
             CommandRejected: wrong lengths or NaN/Inf (see ``CommandGuard``).
         """
-        guarded = self.guard.check(position, velocity, index, self.joint_positions())
+        guarded = self.guard.check(position, velocity, index, self.joint_positions(),
+                                   self.applied)
         q, qd = self.command_position.copy(), self.command_velocity.copy()
         sel = slice(None) if index is None else index
         q[sel], qd[sel] = guarded.position, guarded.velocity
@@ -346,6 +349,7 @@ class Simulator:
         mujoco.mj_step(self.model, self.data, self.physics_steps)
         self.step_count += 1
         self._fresh[:] = False
+        self.applied = self.command_position
 
     def substep(self, position: np.ndarray, velocity: np.ndarray) -> bool:
         """Advance one physics step under the servo reference (q*, qd*) given.
@@ -374,6 +378,7 @@ class Simulator:
         self.substep_count = 0
         self.step_count += 1
         self._fresh[:] = False
+        self.applied = self.command_position
         return True
 
     @property

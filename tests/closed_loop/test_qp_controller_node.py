@@ -115,7 +115,7 @@ def test_killed_and_restarted_controller_does_not_drop_the_robot(ros_context, ex
     assert abs(loop.truth.q()[2] - z0) < 5e-3
     assert np.abs(feet_xy(loop.truth) - feet0).max() < 1e-3
     assert loop.sim.rejected_commands == 0  # the new controller resynchronised: no jump
-    assert loop.sim.clamped_commands["step"] == 0
+    assert loop.sim.clamped_commands["rate_limit"] == 0
     assert loop.controller.qp_failures == 0 and loop.controller.cycles >= 390
 
 

@@ -114,7 +114,8 @@ def test_stopped_controller_is_held_for_and_resynchronises_without_a_jump(rig, e
     assert int(ctl_diag["state_gaps"]) > gaps and int(ctl_diag["events.gap"]) >= 1
     assert rig.truth.status[-1].cycle_count >= cycles + 200  # it runs again
     assert any(m.mode == ControllerStatus.MODE_RESYNC for m in rig.truth.status[n_status:])
-    assert after["clamped.step"] == before["clamped.step"]  # nothing the sim had to cut
+    # nothing the sim had to cut
+    assert after["clamped.rate_limit"] == before["clamped.rate_limit"]
     rig.wire.check_commands()
     assert_up(rig, "controller process", "SIGSTOP 0.5 s, SIGCONT (sim in real time)",
               f"{missed} missed deadlines held, {answered_late} late/stale answers, "
@@ -136,7 +137,7 @@ def test_killed_controller_is_held_and_a_new_one_takes_over_without_a_jump(rig, 
     assert spin_until(executor, lambda: len(wire.commands) >= n_commands + 300, timeout=120.0), \
         (rig.tmp / "qp_controller_2.log").read_text()[-2000:]
     after = fresh(executor, wire, "mujoco")
-    assert after["clamped.step"] == before["clamped.step"]
+    assert after["clamped.rate_limit"] == before["clamped.rate_limit"]
     assert int(after["rejected_commands"]) == int(before["rejected_commands"])
     rig.wire.check_commands()
     assert_up(rig, "controller process", "SIGKILL, 2 s held, new controller (real time)",

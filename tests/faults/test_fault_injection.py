@@ -380,12 +380,10 @@ BAD_COMMANDS = {
 @pytest.mark.parametrize(("case", "repeats"), [
     ("NaN position", 10), ("unknown names", 10), ("qd* 1000 rad/s", 3), ("q* +1000 rad", 3),
     ("one joint, far", 3),
-    pytest.param("q* +1000 rad", 10, marks=pytest.mark.xfail(strict=True, reason=(
-        "open: ten such commands in a row (another publisher than the controller, first to "
-        "answer) topple the robot: the simulator clamps each to 0.1 rad from the *measured* "
-        "position (plus kv/kp qd*), a ratchet of about 0.1 rad per period on every joint; "
-        "rclpy's MessageInfo names no publisher, so the simulator cannot lock onto the "
-        "controller's commands (access control is SROS2's business)"))),
+    # another publisher than the controller, first to answer ten states in a row: the old
+    # simulator clamped each to 0.1 rad from the *measured* position, a ratchet that toppled
+    # the robot; now each is refused (beyond command.tolerance of the joints)
+    ("q* +1000 rad", 10),
 ])
 def test_direct_bad_joint_commands_are_refused_or_clamped(ros_context, executor, case, repeats):
     loop, wire = start(ros_context, executor)

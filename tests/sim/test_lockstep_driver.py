@@ -87,14 +87,14 @@ def test_the_report_counts_and_warns_for_one_window(robot, gains):
         if k == 10:
             q[0] = np.nan
         if k == 20:
-            q[3] += 0.5  # the knee 0.5 rad off: clamped to the step
+            q[3] += 0.2  # the knee 0.2 rad off: rate-limited to v_max T
         driver.submit(_cmd(sim, sim.time_ns, q))
     clock.t += 0.5
     report = window.report(clock())
     values = dict(report.values)
     assert report.level == WARN and "1 rejected commands, 1 clamped commands" in report.message
     assert values["steps"] == "200" and values["rejected.non_finite"] == "1"
-    assert values["clamped.step"] == "1" and values["commands_accepted"] == "199"
+    assert values["clamped.rate_limit"] == "1" and values["commands_accepted"] == "199"
     assert float(values["pacing_ratio"]) == pytest.approx(2.0)  # 1 s of sim in 0.5 s
     assert "L_KNEE" in values["last_clamp"] and values["mode"] == "lockstep"
     driver.submit(_cmd(sim, sim.time_ns))

@@ -20,10 +20,16 @@ def test_yaml_lists_every_parameter_with_its_default():
 
 
 @pytest.mark.parametrize(("name", "value", "message"), [
-    ("noise.encoder_std", -1.0, r"noise\.encoder_std'.*range \[0\.0, 0\.1\]"),
+    ("noise.encoder_std", -1.0, r"noise\.encoder_std': -1\.0 is outside its range \[0\.0, 0\.1\]"),
     ("control_rate", 300.0, r"control_rate'.*does not divide physics_rate"),
-    ("mode", "fast", r"'mode'.*one of lockstep, realtime"),
-    ("actuation_delay", 1.5, r"actuation_delay'.*expected range \[0, 10\]"),
+    ("mode", "fast", r"'mode': 'fast' is not one of lockstep, realtime"),
+    ("actuation_delay", 1.5, r"actuation_delay': must be an integer in \[0, 10\], got 1\.5"),
+    ("settle_time", float("inf"), r"settle_time': must be a finite number"),
+    ("physics.integrator", 3, r"integrator': 3 is not one of implicitfast, euler"),
+    ("robot.collision_meshes", 1, r"collision_meshes': must be true or false, got 1"),
+    ("noise.seed", True, r"noise\.seed': must be an integer"),
+    ("robot.imu_frame", 1.0, r"imu_frame': must be a string, got 1\.0"),
+    ("robot.foot_joints", "L_ANKLE_P", r"foot_joints': must be a list, got 'L_ANKLE_P'"),
     ("initial_posture.positions", [0.1], r"initial_posture\.positions'.*1 values for 12"),
     ("no.such", 1, r"'no\.such'.*unknown"),
 ])

@@ -112,7 +112,7 @@ def test_bad_commands_rejected_while_the_sim_keeps_running(ros_context, executor
     assert spin_until(executor, lambda: sim.steps >= 40, timeout=20.0)
     assert sim.rejected_commands == len(bad)
     assert sim.sim.guard.rejected == {"no_names": 1, "unknown_name": 1, "repeated_name": 0,
-                                      "length": 2, "non_finite": 2}
+                                      "length": 2, "non_finite": 2, "far_from_measured": 0}
     for k, (text, _) in bad.items():
         assert text in reasons[k]
     np.testing.assert_array_equal(sim.sim.command_position, sim.sim.q_initial)  # held
@@ -227,20 +227,20 @@ def test_the_pacing_thread_keeps_time_while_the_executor_is_blocked(ros_context,
     assert sim.missed_deadlines >= advanced - 2  # and they were not answered: missed, counted
 
 
-def test_partial_and_reordered_commands_are_clamped_from_the_measured_position(
+def test_partial_and_reordered_commands_are_rate_limited_from_the_applied_target(
         ros_context, executor):
     elbow = "R_ELBOW_P"
 
     def make(cmd, k):
         names = list(cmd.name)
-        if k == 3:  # every joint, in reverse order, the elbow 0.5 rad from where it is
+        if k == 3:  # every joint, in reverse order, the elbow 0.2 rad from where it is
             order = names[::-1]
             position = [cmd.position[names.index(n)] for n in order]
-            position[order.index(elbow)] += 0.5
+            position[order.index(elbow)] += 0.2
             cmd.name, cmd.position = order, position
-        elif k == 6:  # the elbow and a knee only, the elbow 0.5 rad off the other way
+        elif k == 6:  # the elbow and a knee only, the elbow 0.2 rad off the other way
             cmd.name = [elbow, "L_KNEE"]
-            cmd.position = [cmd.position[names.index(elbow)] - 0.5,
+            cmd.position = [cmd.position[names.index(elbow)] - 0.2,
                             cmd.position[names.index("L_KNEE")]]
         return cmd
 
@@ -250,13 +250,14 @@ def test_partial_and_reordered_commands_are_clamped_from_the_measured_position(
     seen = {}
     for k in (3, 6):
         assert spin_until(executor, lambda k=k: sim.steps >= k, timeout=20.0)
-        measured = sim.sim.joint_positions()[j]  # state k: what the guard measured from
+        applied = sim.sim.applied[j]  # state k: what the guard limits the rate from
         assert spin_until(executor, lambda k=k: sim.steps > k, timeout=20.0)
-        seen[k] = (sim.sim.command_position[j] - measured, sim.sim.guard.last_clamp)
+        seen[k] = (sim.sim.command_position[j] - applied, sim.sim.guard.last_clamp)
     assert spin_until(executor, lambda: sim.steps >= 20, timeout=20.0)
-    assert seen[3][0] == pytest.approx(0.1) and seen[6][0] == pytest.approx(-0.1)
-    assert f"joint '{elbow}'" in seen[3][1] and "from the measured position" in seen[6][1]
-    assert sim.rejected_commands == 0 and sim.clamped_commands["step"] == 2
+    rate = sim.sim.guard.rate_step[j]
+    assert seen[3][0] == pytest.approx(rate) and seen[6][0] == pytest.approx(-rate)
+    assert f"joint '{elbow}'" in seen[3][1] and "from the applied target" in seen[6][1]
+    assert sim.rejected_commands == 0 and sim.clamped_commands["rate_limit"] == 2
     assert sim.commands_accepted == sim.steps
 
 
@@ -286,7 +287,7 @@ def test_diagnostics_publish_the_counters(ros_context, executor):
     assert v["rejected.non_finite"] == "1" and v["rejected_commands"] == "1"
     assert int(v["steps"]) > 5 and float(v["pacing_ratio"]) > 0
     for key in ("missed_deadlines", "late_commands", "overruns", "resyncs", "resets",
-                "clamped.step", "clamped.position_limit", "rejected.unknown_name",
+                "clamped.rate_limit", "clamped.position_limit", "rejected.unknown_name",
                 "pacing_ratio_total", "stale_commands"):
         assert key in v
     assert any(r.status[0].level == DiagnosticStatus.WARN for r in reports)

@@ -127,7 +127,7 @@ def test_actuation_delay_applies_a_command_one_period_later(robot, gains):
 
 
 def test_bad_commands_are_rejected_and_the_last_valid_one_is_held(robot, gains):
-    sim = _sim(robot, gains, max_command_step=0.1)
+    sim = _sim(robot, gains, command_tolerance=0.25)
     good = sim.q_initial.copy()
     good[0] += 0.05
     sim.set_command(good)
@@ -146,11 +146,11 @@ def test_bad_commands_are_rejected_and_the_last_valid_one_is_held(robot, gains):
             call()
         np.testing.assert_array_equal(sim.command_position, good)
     assert sim.guard.rejected == {"no_names": 0, "unknown_name": 1, "repeated_name": 1,
-                                  "length": 2, "non_finite": 2}
+                                  "length": 2, "non_finite": 2, "far_from_measured": 0}
     # a partial command by name changes only the joints it names
     idx = sim.joint_map(["R_ELBOW_P"])
-    sim.set_command(np.array([good[28] - 0.05]), index=idx)
-    assert sim.command_position[28] == pytest.approx(good[28] - 0.05)
+    sim.set_command(np.array([good[28] - 0.04]), index=idx)
+    assert sim.command_position[28] == pytest.approx(good[28] - 0.04)
     np.testing.assert_array_equal(np.delete(sim.command_position, 28), np.delete(good, 28))
 
 
@@ -164,22 +164,43 @@ def _fallen(sim, z0):
     return z0 - gt.base_position[2] > 0.05 or _tilt(gt.base_orientation_xyzw) > np.radians(10)
 
 
-def test_a_drifting_reference_is_leashed_to_the_joint_not_frozen(robot, gains):
-    sim = _sim(robot, gains, max_command_step=0.1)
+def test_a_jumping_reference_is_rate_limited_from_the_applied_target_not_frozen(robot, gains):
+    sim = _sim(robot, gains, command_tolerance=0.25)
     j = robot.joint_index("R_ELBOW_P")
+    rate = robot.limits.v_max[j] * sim.control_period
     target = sim.q_initial.copy()
     clamped = []
     for k in range(200):  # 1 s: the reference jumps 0.15 rad, then drifts on at 0.2 rad/s
         target[j] = sim.q_initial[j] + 0.15 + 0.001 * k
-        out = sim.set_command(target)  # the old sim refused this and every later command
+        before = sim.command_position[j]
+        out = sim.set_command(target)
         clamped.append(out.clamped)
-        assert abs(sim.command_position[j] - sim.ground_truth().position[j]) <= 0.1 + 1e-12
+        assert abs(sim.command_position[j] - before) <= rate * (1 + 1e-6)
         sim.advance()
     error = target[j] - sim.ground_truth().position[j]
-    print(f"{sum(map(bool, clamped))} commands clamped; final tracking error {error:.4f} rad")
-    assert clamped[0] == ("step",) and sim.guard.total_rejected() == 0
+    print(f"{sum(map(bool, clamped))} commands rate-limited; final tracking error {error:.4f} rad")
+    assert clamped[0] == ("rate_limit",) and sim.guard.total_rejected() == 0
     assert abs(error) < 0.02  # the joint caught up with the reference: not frozen
-    assert sim.guard.clamped["step"] == sum(map(bool, clamped)) < 20
+    assert sim.guard.clamped["rate_limit"] == sum(map(bool, clamped)) == 3  # 0.15 at 0.047
+
+
+def test_commands_far_from_the_joints_are_rejected_the_joint_held_then_followed(robot, gains):
+    sim = _sim(robot, gains, command_tolerance=0.25)
+    z0 = sim.ground_truth().base_position[2]
+    for _ in range(20):  # another publisher: every joint 1000 rad away, 20 periods in a row
+        with pytest.raises(CommandRejected, match="from its measured position"):
+            sim.set_command(sim.joint_positions() + 1000.0)
+        sim.advance()
+        assert not _fallen(sim, z0)
+    np.testing.assert_array_equal(sim.command_position, sim.q_initial)  # held
+    assert sim.guard.rejected["far_from_measured"] == 20
+    j = robot.joint_index("R_ELBOW_P")
+    target = sim.q_initial.copy()
+    target[j] += 0.1  # within the tolerance: followed
+    for _ in range(40):
+        sim.set_command(target)
+        sim.advance()
+    assert abs(sim.ground_truth().position[j] - target[j]) < 0.01
 
 
 @pytest.mark.parametrize("joints", ["all", "legs"])

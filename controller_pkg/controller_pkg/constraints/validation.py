@@ -1,5 +1,8 @@
 """Checks of configuration dicts, one error per bad field, naming it.
 
+The value checks themselves (and their one error format) are :mod:`controller_pkg.value_checks`,
+shared with the nodes' parameter tables; these read a field of a dict, with its default.
+
 Used by the controller's configuration (``controller_pkg.config``), its geometries and its
 formulations.
 Errors are ConstraintDefinitionError unless ``error`` names another ConfigurationError class.
@@ -11,6 +14,7 @@ import numpy as np
 
 from controller_pkg.errors import ConstraintDefinitionError, JointNotFound
 from controller_pkg.params_file import unknown_key_message
+from controller_pkg.value_checks import check_bool, check_choice, check_number, check_string
 
 #: Keys a combined constraint config may carry that the class itself does not read.
 PASS_THROUGH_KEYS = frozenset({"type", "formulation"})
@@ -46,27 +50,14 @@ def get_float(
         if default is _MISSING:
             raise error(_name(where, key), "required field is missing")
         return default
-    value = cfg[key]
-    rng = f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
-    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
-        raise error(
-            _name(where, key), f"must be a finite number in {rng}, got {value!r}"
-        )
-    value = float(value)
-    if value < low or value > high or (low_open and value == low) or (
-        high_open and value == high
-    ):
-        raise error(_name(where, key), f"{value} out of range {rng}")
-    return value
+    return check_number(cfg[key], _name(where, key), low=low, high=high, low_open=low_open,
+                        high_open=high_open, error=error)
 
 
 def get_bool(cfg: Mapping, key: str, where: str, default: bool,
              error=ConstraintDefinitionError) -> bool:
     """A boolean field."""
-    value = cfg.get(key, default)
-    if not isinstance(value, bool):
-        raise error(_name(where, key), f"must be true or false, got {value!r}")
-    return value
+    return check_bool(cfg.get(key, default), _name(where, key), error)
 
 
 def get_choice(cfg: Mapping, key: str, where: str, choices: Iterable[str], default=_MISSING,
@@ -76,13 +67,10 @@ def get_choice(cfg: Mapping, key: str, where: str, choices: Iterable[str], defau
     if key not in cfg:
         if default is _MISSING:
             raise error(
-                _name(where, key), f"required field is missing; one of {choices}"
+                _name(where, key), f"required field is missing; one of {', '.join(choices)}"
             )
         return default
-    value = cfg[key]
-    if value not in choices:
-        raise error(_name(where, key), f"{value!r} not in {choices}")
-    return value
+    return check_choice(cfg[key], _name(where, key), choices, error)
 
 
 def get_str(cfg: Mapping, key: str, where: str, default=_MISSING) -> str:
@@ -91,12 +79,8 @@ def get_str(cfg: Mapping, key: str, where: str, default=_MISSING) -> str:
         if default is _MISSING:
             raise ConstraintDefinitionError(f"{where}.{key}", "required field is missing")
         return default
-    value = cfg[key]
-    if not isinstance(value, str) or not value:
-        raise ConstraintDefinitionError(
-            f"{where}.{key}", f"must be a non-empty string, got {value!r}"
-        )
-    return value
+    return check_string(cfg[key], f"{where}.{key}", non_empty=True,
+                        error=ConstraintDefinitionError)
 
 
 def get_str_list(cfg: Mapping, key: str, where: str, default=_MISSING) -> list[str]:
