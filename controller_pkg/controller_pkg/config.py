@@ -18,9 +18,13 @@ Schema (every key optional unless marked; ranges are checked, errors name the pa
       max_iter: 20                  # outer iterations, >= 1
       max_iter_in: 10               # inner iterations per outer one, >= 1
       relax: true                   # an infeasible QP is relaxed by priority (else: hold)
-      time_budget: 0.0              # the solves of a cycle end within this fraction of dt
-                                    # (0, the default: the iteration caps alone; a budget
-                                    # makes lockstep runs depend on the machine's load)
+      time_budget: 0.8              # the solves of a cycle end within this fraction of dt,
+                                    # [0, 1] (0: the iteration caps alone): each solve's
+                                    # iterations capped by a deterministic cost model
+                                    # (qp.solve_budget), and by the wall clock in real time
+      wall_clock: auto              # auto | on | off: the wall clock caps too (auto: in real
+                                    # time, build_controller's realtime: the node's unless
+                                    # its `lockstep` parameter is true)
       settle_cycles: 20             # cycles with nothing relaxed before the hard QP again
     contacts:                       # default: JVRC-1's two feet
       left_foot: {frame: L_ANKLE_P_S, sole_center: [0.038, 0, -0.1077],
@@ -80,6 +84,7 @@ from controller_pkg.qp.constraint_pair import ConstraintPair
 from controller_pkg.qp.proxqp_solver import ProxQpSolver
 from controller_pkg.qp.qp_builder import QpBuilder
 from controller_pkg.qp.relaxing_solver import RelaxingSolver
+from controller_pkg.qp.solve_budget import SolveBudget
 from controller_pkg.robot_model import RobotModel
 from controller_pkg.safety import CommandGuard, JointMeasurementGate
 from controller_pkg.tasks import JVRC1_POSTURE_WEIGHTS, TASK_TYPES, joint_weights
@@ -90,6 +95,9 @@ JVRC1_CONTACTS = {
     "left_foot": {"frame": "L_ANKLE_P_S"},
     "right_foot": {"frame": "R_ANKLE_P_S"},
 }
+
+#: Share of dt the QP solves of a cycle may take (``qp.time_budget``).
+DEFAULT_TIME_BUDGET = 0.8
 
 #: The top-level keys of a controller configuration.
 CONFIG_KEYS = ("dt", "estimator", "qp", "contacts", "tasks", "constraints",
@@ -245,8 +253,18 @@ def keep_com_polygons_within_reach(robot: RobotModel, constraints, contacts) -> 
         polygon.keep_within_reach(feet)
 
 
-def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controller:
+def build_controller(cfg: Mapping, robot: RobotModel | None = None, *,
+                     realtime: bool = False) -> Controller:
     """A controller from a config dict (see the module docstring); default robot JVRC-1.
+
+    Args:
+        cfg: the configuration.
+        robot: the robot model (default JVRC-1).
+        realtime: the controller runs in real time (a robot, a simulator paced by the wall
+            clock): the wall clock caps the QP solves too (``qp.wall_clock: auto``). False,
+            the default (tests, lockstep runs): the solves are capped by the deterministic
+            cost model alone, so the commands do not depend on the machine's load. The node
+            passes True unless its ``lockstep`` parameter says otherwise.
 
     Raises:
         ConfigurationError: (or a subclass) naming the parameter and its allowed range.
@@ -280,27 +298,36 @@ def build_controller(cfg: Mapping, robot: RobotModel | None = None) -> Controlle
                                    high=3.14),
     )
     qcfg = _section(cfg, "qp", "", ("eliminate_torque", "regularization", "eps_abs", "max_iter",
-                                    "max_iter_in", "relax", "time_budget", "settle_cycles"))
+                                    "max_iter_in", "relax", "time_budget", "wall_clock",
+                                    "settle_cycles"))
     rcfg = _section(qcfg, "regularization", "qp", ("vdot", "tau", "force"))
     reg = tuple(_number(rcfg, k, "qp.regularization", d, low=0.0)
                 for k, d in (("vdot", 1e-6), ("tau", 0.0), ("force", 1e-6)))
     elim = _bool(qcfg, "eliminate_torque", "qp", True)
     builder = QpBuilder(robot, tasks, contacts, constraints, dt, eliminate_torque=elim,
                         regularization=reg)
-    solver = build_solver(qcfg, dt)
+    solver = build_solver(qcfg, dt, realtime)
     guard, gate = build_safety(robot, cfg, dt)
     return Controller(robot, estimator, builder, solver, guard=guard, gate=gate)
 
 
-def build_solver(qcfg: Mapping, dt: float) -> RelaxingSolver:
-    """ProxQP with the relaxation fallback and the time budget, from the ``qp`` section."""
+def build_solver(qcfg: Mapping, dt: float, realtime: bool = False) -> RelaxingSolver:
+    """ProxQP with the relaxation fallback and the solve budget, from the ``qp`` section.
+
+    The wall clock caps the solves too when ``qp.wall_clock`` is on, or auto and the
+    controller runs in ``realtime`` (in lockstep it would make the commands depend on the
+    machine's load).
+    """
     eps_abs = _number(qcfg, "eps_abs", "qp", 1e-6, low=0.0, low_open=True)
     max_iter = int(_number(qcfg, "max_iter", "qp", 20, low=1))
     max_iter_in = int(_number(qcfg, "max_iter_in", "qp", 10, low=1))
     relax = _bool(qcfg, "relax", "qp", True)
-    budget = _number(qcfg, "time_budget", "qp", 0.0, low=0.0, high=1.0)
+    fraction = _number(qcfg, "time_budget", "qp", DEFAULT_TIME_BUDGET, low=0.0, high=1.0)
+    wall = _choice(qcfg, "wall_clock", "qp", ("auto", "on", "off"), "auto")
+    budget = None if fraction == 0 else SolveBudget(
+        fraction * dt, wall_clock=wall == "on" or (wall == "auto" and realtime))
     return RelaxingSolver(partial(ProxQpSolver, eps_abs, max_iter, max_iter_in), relax=relax,
-                          time_budget=budget * dt if budget > 0 else None,
+                          budget=budget,
                           settle_cycles=int(_number(qcfg, "settle_cycles", "qp", 20, low=1)))
 
 

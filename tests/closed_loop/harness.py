@@ -77,7 +77,9 @@ class ClosedLoop:
         self.truth = GroundTruth(ros_context)
         executor.add_node(self.sim)
         executor.add_node(self.truth)
-        self.controller_params = controller_params or {}
+        # the controller is told whether the simulator waits for it (its solve budget)
+        self.controller_params = {"lockstep": sim.get("mode", "lockstep") == "lockstep",
+                                  **(controller_params or {})}
         self.controller = None
         self.start_controller()
 

@@ -11,6 +11,7 @@ from controller_pkg.errors import ConfigurationError, InfeasibleQp
 from controller_pkg.qp import ProxQpSolver, QpLayout, QpProblem
 from controller_pkg.qp.lexicographic_relaxation import LexicographicRelaxation
 from controller_pkg.qp.relaxing_solver import RELAXED, RelaxingSolver
+from controller_pkg.qp.solve_budget import SolveBudget
 from controller_pkg.robot_model import RobotModel
 
 INF = 1e20
@@ -146,7 +147,7 @@ def test_a_spent_time_budget_fails_the_cycle_and_is_counted(robot):
     ctl = build_controller(config(constraints=KNEES), robot)
     solver = ctl.solver
     assert isinstance(solver, RelaxingSolver)
-    solver.time_budget = 1e-9
+    solver.budget = SolveBudget(1e-9, wall_clock=False)
     q, v = standing_q(robot), np.zeros(robot.nv)
     with pytest.raises(InfeasibleQp, match="time budget exhausted"):
         ctl.step(0.0, q[7:], imu(q, v))

@@ -59,6 +59,8 @@ from controller_pkg.qp.qp_problem import QpProblem
 TORQUE_LAST_RESORT = 0.5
 #: Marks a cascade whose never-relaxed rows could not hold.
 HARD_SET_FAILED = "hard set failed"
+#: Status of a cascade stopped by its time budget.
+BUDGET_EXHAUSTED = "time budget exhausted"
 #: Bounds at or beyond this magnitude are no bound (the builder's QP_INFINITY is 1e20).
 BOUNDLESS = 1e19
 #: Weight of the tasks' cost in the level QPs (it only keeps them strictly convex).
@@ -155,8 +157,10 @@ class LexicographicRelaxation:
 
         Args:
             problem: the hard QP (its rows' priorities are in its layout).
-            before_each: called with the solver before each of its solves (a time budget);
-                returns False to stop (the status is then "time budget exhausted").
+            before_each: called before each solve with the solver, the QP's shape
+                (n, n_eq, n_in) and the number of solves still to come, this one included (a
+                time budget, :class:`~controller_pkg.qp.solve_budget.SolveBudget`); returns
+                False to stop (the status is then ``BUDGET_EXHAUSTED``).
         """
         self._prepare(problem)
         hard, soft_torque = self._priorities
@@ -192,7 +196,8 @@ class LexicographicRelaxation:
         norm[norm < 1e-9] = 1.0  # a zero row: its slack is in the row's units
         relax = np.zeros(C.shape[0])
         levels, iterations, x = [], 0, None
-        for level in self.order:
+        n_eq = p.A.shape[0]
+        for index, level in enumerate(self.order):
             # the bounded rows of the level and of the levels above: the shapes change with the
             # active set only, and each level's solver is warm-started while they do not
             # (every row, bounded or not, made the QPs twice as large: 1.1 ms a solve)
@@ -223,8 +228,10 @@ class LexicographicRelaxation:
             lz = np.concatenate([l[keep] - relax[keep] - tol, l[rows] / scale])
             uz = np.concatenate([u[keep] + relax[keep] + tol, u[rows] / scale])
             solver = self._levels[level]
-            if before_each is not None and not before_each(solver):
-                return "time budget exhausted"
+            remaining = len(self.order) - index + 1  # this level, those below, the last QP
+            if before_each is not None and not before_each(solver, (n + m, n_eq, k + m),
+                                                           remaining):
+                return BUDGET_EXHAUSTED
             sol = solver.solve_arrays(Hz, gz, Az, p.b, Cz, np.maximum(lz, -BOUNDLESS),
                                       np.minimum(uz, BOUNDLESS))
             failure = sol if isinstance(sol, str) else None
@@ -239,6 +246,9 @@ class LexicographicRelaxation:
                 text = f"relaxation level {level:g}: {failure}"
                 if x is None:
                     # the first level: its "level above" is the never-relaxed rows alone
+                    if before_each is not None and not before_each(
+                            self._hard_only, (n, n_eq, keep.size), 2):
+                        return BUDGET_EXHAUSTED
                     x = self._hard_set_point(p, keep)
                     if x is None:
                         return HARD_SET_FAILED, text
@@ -261,7 +271,10 @@ class LexicographicRelaxation:
         tol = np.where(relax > 0, ROW_TOLERANCE * norm + RELATIVE_ROW_TOLERANCE * relax, 0.0)
         # (without time left, or when it fails, the last level's x: every row relaxed as it
         # should be, the tasks only as its regularisation allows)
-        if before_each is None or before_each(self._last):
+        admitted = before_each is None or before_each(self._last, (n, n_eq, C.shape[0]), 1)
+        if not admitted and x is None:
+            return BUDGET_EXHAUSTED
+        if admitted:
             sol = self._last.solve_arrays(p.H, p.g, p.A, p.b, C,
                                           np.maximum(l - relax - tol, -BOUNDLESS),
                                           np.minimum(u + relax + tol, BOUNDLESS))

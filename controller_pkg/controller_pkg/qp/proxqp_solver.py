@@ -1,6 +1,7 @@
 """ProxSuite's dense ProxQP, persistent and warm-started."""
 
 import math
+import time
 
 import numpy as np
 
@@ -10,6 +11,7 @@ from controller_pkg.qp.qp_problem import QpProblem
 from controller_pkg.qp.qp_solver import QpSolution, QpSolver
 
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+_MAX_ITER = proxsuite.proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED
 _COLD_START = proxsuite.proxqp.InitialGuess.COLD_START_WITH_PREVIOUS_RESULT
 _EQUALITY_GUESS = proxsuite.proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
 
@@ -61,11 +63,19 @@ class ProxQpSolver(QpSolver):
         self._shape = None
         #: number of (re)initialisations so far
         self.initialisations = 0
+        #: inner iterations and wall time [s] of the last solve, solved or not (a solve
+        #: budget charges them)
+        self.last_iterations = 0
+        self.last_solve_time = 0.0
 
     def reset(self) -> None:
         """See :meth:`QpSolver.reset`."""
         self._qp = None
         self._shape = None
+
+    def will_initialise(self, shape: tuple[int, int, int]) -> bool:
+        """Whether a solve of a QP of ``shape`` (n, n_eq, n_in) initialises the solver."""
+        return self._qp is None or tuple(shape) != self._shape
 
     def set_outer_cap(self, max_iter: int) -> None:
         """Cap the next solves' outer iterations at ``max_iter`` (>= 1; a time budget's share)."""
@@ -93,8 +103,10 @@ class ProxQpSolver(QpSolver):
     def solve_arrays(self, H, g, A, b, C, l, u) -> QpSolution | str:
         """Solve the QP given as arrays: its solution, or the status text when not solved.
 
-        The solver is reset after a failure (the next solve initialises it).
+        The solver is reset after a failure (the next solve initialises it), except when it
+        ran out of iterations with a finite iterate.
         """
+        t0 = time.perf_counter()
         shape = (H.shape[0], A.shape[0], C.shape[0])
         reinit = self._qp is None or shape != self._shape
         if reinit:
@@ -110,9 +122,16 @@ class ProxQpSolver(QpSolver):
         res = self._qp.results
         status = res.info.status
         x = res.x
+        self.last_iterations = int(res.info.iter)
+        self.last_solve_time = time.perf_counter() - t0
         # a NaN or Inf makes the sum non-finite (cheaper than np.isfinite(x).all())
-        if status != _SOLVED or not math.isfinite(x.sum()):
-            self.reset()
+        finite = math.isfinite(x.sum())
+        if status != _SOLVED or not finite:
+            # stopped by its iteration cap (a time budget's share), the iterate is kept: the
+            # next solve continues from it instead of initialising again (about 40 iterations
+            # and 1 ms from cold on JVRC-1), so a hard cycle's work carries over
+            if status != _MAX_ITER or not finite:
+                self.reset()
             return str(status)
         return QpSolution(x.copy(), str(status), int(res.info.iter), reinit)
 

@@ -76,7 +76,7 @@ NODE_PARAMETERS = ("robot.urdf_path", "robot.package_dirs", "robot.locked_joints
                    "robot.reference_posture.positions", "targets.max_distance",
                    "publish_constraints", "sync_imu", "log_throttle", "command_interface",
                    "forward_command.topic", "forward_command.joints", "imu_topic",
-                   "tf.rate", "tf.frame_prefix", "markers.rate")
+                   "tf.rate", "tf.frame_prefix", "markers.rate", "lockstep")
 
 #: Kinds of FaultLog event that are rejected inputs (the others are faults and holds).
 REJECTION_KINDS = ("input", "imu", "target", "bound", "joint_states", "stamp")
@@ -105,7 +105,8 @@ class QpControllerNode(Node):
         robot = self._load_robot()
         self.config = self._controller_config()
         # Raises ConfigurationError naming the parameter: main() reports it and exits.
-        self.controller = build_controller(self.config, robot)
+        self.controller = build_controller(self.config, robot,
+                                           realtime=not self.get_parameter("lockstep").value)
         self.robot = robot
         self.tasks = {t.name: t for t in self.controller.builder.tasks}
         self.constraints = {p.name: p for p in self.controller.builder.constraints}
@@ -225,6 +226,10 @@ class QpControllerNode(Node):
             "prefix of the estimated link frames on /tf (apart from the simulator's)"))
         self.declare_parameter("markers.rate", 10.0, desc(
             "rate of /controller/markers (stamps' time) [Hz]; 0: none", 0.0, 1000.0))
+        self.declare_parameter("lockstep", False, desc(
+            "the simulator waits for each command (lockstep): the QP's solve budget then "
+            "caps by its deterministic cost model alone, not by the wall clock (qp.wall_clock "
+            "auto); false: real time, as on a robot"))
         # Read once here and kept current by on_set_parameters: not looked up every cycle.
         self.options = {n: self.get_parameter(n).value for n in RUNTIME_OPTIONS}
 

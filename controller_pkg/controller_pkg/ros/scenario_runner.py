@@ -270,7 +270,8 @@ def prepare_output(scenario: Scenario, out: Path, force: bool = False) -> dict:
                                  f"{STATE0_TIME} s of sim time; leave it unset")
     params = {
         "sim_bridge": node_parameters("sim_bridge", sim),
-        "qp_controller": node_parameters("qp_controller", scenario.controller),
+        "qp_controller": node_parameters("qp_controller", {
+            "lockstep": sim["mode"] == "lockstep", **scenario.controller}),
         "mcap_recorder": node_parameters("mcap_recorder", {
             "output": str(out / "bag"), "use_sim_time": True, "discovery_period": 0.1,
             "stats_period": 0.0,
