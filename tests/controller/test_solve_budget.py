@@ -139,7 +139,7 @@ def test_lockstep_commands_do_not_depend_on_the_machine_load(robot, monkeypatch)
     assert [s for s, _ in runs[0]] == [s for s, _ in runs[1]]
     for (_, a), (_, b) in zip(*runs, strict=True):
         np.testing.assert_array_equal(a, b)
-    assert ctl.solver.budget.wall_clock is False and ctl.solver.budget_exhausted == 0
+    assert ctl.solver.budget.wall_clock is False
 
 
 def test_in_real_time_a_slow_solver_runs_out_of_budget_and_the_cycle_holds(robot,

@@ -30,9 +30,10 @@ class RelaxingSolver(QpSolver):
        relaxed, the hard QP is tried again.
 
     Budget (:class:`~controller_pkg.qp.solve_budget.SolveBudget`): the cycle's solves share
-    one budget; the hard attempt may spend ``hard_share`` of it, the relaxation's solves what
-    is left. Each solve's outer iterations are capped to its part (by the deterministic cost
-    model, and by the wall clock in real time); when a solve cannot be started, the cycle
+    one budget; the hard attempt may spend ``hard_share`` of it (all of it when its solver is
+    cold), the relaxation's solves what is left. Each solve's outer iterations are capped to
+    its part (by the deterministic cost model, and by the wall clock in real time); when a
+    solve cannot be started, the cycle
     fails ("time budget exhausted", counted in ``budget_exhausted``) and :class:`InfeasibleQp`
     is raised: the controller holds its last command.
 
@@ -98,7 +99,11 @@ class RelaxingSolver(QpSolver):
         if self._relaxing == 0 or self.relaxation is None:
             p = problem
             shape = (p.H.shape[0], p.A.shape[0], p.C.shape[0])
-            if self._admit(self.hard, shape, self.hard_share):
+            # cold (first cycle, reset, new shapes), the hard QP needs its initialisation and
+            # tens of iterations (about 40 on JVRC-1), and the relaxation after it would be
+            # cold too: it may use the whole budget
+            share = 1.0 if self.hard.will_initialise(shape) else self.hard_share
+            if self._admit(self.hard, shape, share):
                 sol = self.hard.solve_arrays(p.H, p.g, p.A, p.b, p.C, p.l, p.u)
                 if not isinstance(sol, str):
                     return sol

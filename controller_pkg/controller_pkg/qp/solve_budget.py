@@ -45,9 +45,9 @@ class SolveCosts:
         iteration: one inner iteration.
     """
 
-    init: float = 6e-8
-    setup: float = 1.5e-8
-    iteration: float = 2e-9
+    init: float = 9e-8
+    setup: float = 2e-8
+    iteration: float = 5e-9
 
 
 class SolveBudget:

@@ -1,0 +1,165 @@
+"""Benchmark of the QP solve budget: ``python tests/bench/bench_solve_budget.py``.
+
+The worst cycles come from QPs that cannot all hold: the fault suite's solver cases (a joint
+bound's lower and upper rows crossed, a CoM polygon outside the feet, a hand target 1.2 m
+away) and the campaign's ``incompatible`` class (shoulder windows ramped shut against an elbow
+distance). Each is played in lockstep in this process (``campaign.lockstep_run``: the
+simulator and the controller library, no DDS), with the iteration caps alone (``before``:
+``qp.time_budget: 0``, last session's default), with the default budget (``after``: 0.8 dt,
+the deterministic cost model: what a lockstep run does) and with the wall clock on too
+(``after, wall clock``: what the node does in real time), interleaved run by run so the
+machine's load falls on all alike. Prints, per case and over all: the solve time of every
+cycle (the hard attempt and the relaxation, failed ones included) at p50, p99 and p100, in ms
+and as a share of dt, the cycles held, and the ratio after/before of p100; then the cost
+model's constants against
+what the solves of the run cost (least squares), and the load.
+"""
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+from controller_pkg.campaign.generate import HALF_SITTING, generate
+from controller_pkg.campaign.lockstep_run import run_lockstep
+from controller_pkg.qp import proxqp_solver, relaxing_solver
+from controller_pkg.qp.solve_budget import SolveCosts
+from controller_pkg.scenario import parse_scenario
+
+DT = 0.005
+TASKS = {"posture": {"type": "posture", "kp": 10.0},
+         "com": {"type": "com", "kp": 10.0, "weight": 100.0},
+         "right_hand": {"type": "frame_position", "frame": "r_wrist", "kp": 50.0,
+                        "weight": 100.0, "max_error": 0.05}}
+
+
+def _fault_case(name: str, constraints: dict, timeline: list, duration: float) -> dict:
+    return {"name": name, "description": name, "duration": duration,
+            "formulation": "adaptive_gains",
+            "sim": {"initial_posture": {"joints": list(HALF_SITTING),
+                                        "positions": list(HALF_SITTING.values())}},
+            "controller": {"tasks": TASKS, "constraints": constraints},
+            "timeline": timeline, "analysis": {"constraints": list(constraints)}}
+
+
+def cases(n_incompatible: int, duration: float) -> dict[str, dict]:
+    """Scenario dicts by case name."""
+    elbow = HALF_SITTING["R_ELBOW_P"]
+    window = {"elbow": {"type": "joint_position", "joints": ["R_ELBOW_P"],
+                        "formulation": {"type": "adaptive_gains", "h_d": 0.1}}}
+    out = {
+        "meeting rows": _fault_case("meeting_rows", window, [
+            {"t": 0.2, "bound": "elbow", "row": 0, "value": elbow + 0.3},
+            {"t": 0.2, "bound": "elbow", "row": 1, "value": elbow - 0.3}], duration),
+        "CoM polygon off the feet": _fault_case("com_polygon_off", {"off": {
+            "type": "com_polygon",
+            "vertices": [[0.35, -0.1], [0.45, -0.1], [0.45, 0.1], [0.35, 0.1]],
+            "formulation": {"type": "adaptive_gains", "h_d": 0.03}}}, [], duration),
+        "hand 1.2 m away": _fault_case("hand_far", {}, [
+            {"t": 0.1, "target": "right_hand", "point": [1.2, -0.2, 0.8]}], duration),
+    }
+    for g in generate(n_incompatible, 0, max(duration, 1.0), classes=("incompatible",)):
+        out[f"incompatible {g.name}"] = g.raw
+    return out
+
+
+class SolveTimes:
+    """Wall time of every RelaxingSolver.solve (failed ones too) and of every ProxQP solve."""
+
+    def __init__(self):
+        self.cycles, self.solves = [], []
+        solve = relaxing_solver.RelaxingSolver.solve
+        arrays = proxqp_solver.ProxQpSolver.solve_arrays
+        times = self
+
+        def timed_solve(self, problem):
+            t0 = time.perf_counter()
+            try:
+                return solve(self, problem)
+            finally:
+                times.cycles.append(time.perf_counter() - t0)
+
+        def timed_arrays(self, H, g, A, b, C, l, u):
+            cold = self.will_initialise((H.shape[0], A.shape[0], C.shape[0]))
+            out = arrays(self, H, g, A, b, C, l, u)
+            times.solves.append(((A.shape[0] + C.shape[0]) * H.shape[0], cold,
+                                 self.last_iterations, self.last_solve_time))
+            return out
+
+        relaxing_solver.RelaxingSolver.solve = timed_solve
+        proxqp_solver.ProxQpSolver.solve_arrays = timed_arrays
+
+    def take(self) -> np.ndarray:
+        out, self.cycles = np.asarray(self.cycles), []
+        return out
+
+
+def measured_costs(solves) -> SolveCosts:
+    """Medians per element of (init, setup, inner iteration) over the recorded solves.
+
+    init: cold solves (minus their iterations at the model's rate); setup: warm solves of at
+    most one iteration; iteration: warm solves of 10 or more, less the measured set-up.
+    """
+    s = np.array(solves, dtype=float)
+    size, cold, it, t = s.T
+    warm = cold == 0
+    setup = np.median(t[warm & (it <= 1)] / size[warm & (it <= 1)])
+    long = warm & (it >= 10)
+    iteration = np.median((t[long] / size[long] - setup) / it[long]) if long.any() else np.nan
+    init = np.median(t[cold == 1] / size[cold == 1] - iteration * it[cold == 1])
+    return SolveCosts(float(init), float(setup), float(iteration))
+
+
+def row(name: str, t: np.ndarray, held: int) -> str:
+    ms = 1e3 * np.percentile(t, [50, 99, 100])
+    return (f"{name:<44}{len(t):>7}{ms[0]:>8.2f}{ms[1]:>8.2f}{ms[2]:>9.2f}"
+            f"{100 * ms[2] / (1e3 * DT):>9.0f}%{held:>6}")
+
+
+def main() -> None:
+    """Run the cases, print the table."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--incompatible", type=int, default=3,
+                        help="scenarios of the incompatible class")
+    parser.add_argument("--duration", type=float, default=2.0, help="each run's [s]")
+    parser.add_argument("--repeats", type=int, default=1)
+    args = parser.parse_args()
+    times = SolveTimes()
+    runs = cases(args.incompatible, args.duration)
+    variants = {"before": {"time_budget": 0.0}, "after": {},
+                "after, wall clock": {"wall_clock": "on"}}
+    per = {(c, v): [] for c in runs for v in variants}
+    held = dict.fromkeys(per, 0)
+    t0 = time.perf_counter()
+    for _ in range(args.repeats):
+        for case, raw in runs.items():
+            for variant, qp in variants.items():  # interleaved: the same load on both
+                scenario = parse_scenario({**raw, "controller": {
+                    **raw["controller"], "qp": {**raw["controller"].get("qp", {}), **qp}}})
+                run = run_lockstep(scenario)
+                per[case, variant].append(times.take())
+                held[case, variant] += run.qp_failures
+    print(f"JVRC-1, lockstep, dt {DT * 1e3:g} ms, {args.duration:g} s a run, {args.repeats} "
+          f"repeat(s); wall {time.perf_counter() - t0:.0f} s; load "
+          f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
+    print(f"{'solve time per cycle [ms]':<44}{'cycles':>7}{'p50':>8}{'p99':>8}{'p100':>9}"
+          f"{'p100/dt':>10}{'held':>6}")
+    worst = {}
+    for variant in variants:
+        for case in runs:
+            t = np.concatenate(per[case, variant])
+            print(row(f"{variant}: {case}", t, held[case, variant]))
+        every = np.concatenate([np.concatenate(per[c, variant]) for c in runs])
+        worst[variant] = every.max()
+        print(row(f"{variant}: all", every, sum(held[c, variant] for c in runs)))
+    for variant in list(variants)[1:]:
+        print(f"p100 {variant} / before: {worst[variant] / worst['before']:.3f}")
+    fit, model = measured_costs(times.solves), SolveCosts()
+    print("cost model per element of (n_eq + n_in) x n [ns]: "
+          + ", ".join(f"{k} {1e9 * getattr(model, k):.1f} (median on this run "
+                      f"{1e9 * getattr(fit, k):.1f})" for k in ("init", "setup", "iteration")))
+
+
+if __name__ == "__main__":
+    main()
