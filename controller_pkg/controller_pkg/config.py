@@ -34,7 +34,10 @@ Schema (every key optional unless marked; ranges are checked, errors name the pa
                 joint_weights: {"*_KNEE": 30.0}, target: {L_KNEE: 0.7}}
       right_hand: {type: frame_position, frame: r_wrist, kp: 50.0, weight: 100.0,
                    target: [0.3, -0.3, 0.9],       # target null: hold the current one
-                   max_error: 0.05}                # PD error saturated at this norm, > 0
+                   max_error: 0.05}                # PD error saturated at this norm, > 0;
+                                                   # default: reach / 16 (JVRC-1 4.8 cm) for
+                                                   # position and CoM tasks, 0.3 rad for
+                                                   # orientation ones
       head: {type: frame_orientation, frame: NECK_P_S, target: [0, 0, 0, 1]}
       com: {type: com, axes: [0, 1], kp: 10.0, target: null}
     constraints:                    # name -> geometry fields + formulation
@@ -60,6 +63,7 @@ from collections.abc import Mapping
 from functools import partial
 
 import numpy as np
+import pinocchio as pin
 
 from controller_pkg.constraints import GEOMETRIES
 from controller_pkg.constraints.com_polygon import ComPolygon
@@ -95,6 +99,11 @@ JVRC1_CONTACTS = {
     "left_foot": {"frame": "L_ANKLE_P_S"},
     "right_foot": {"frame": "R_ANKLE_P_S"},
 }
+
+#: Default error saturation of position and CoM tasks, as a fraction of the robot's reach.
+MAX_ERROR_REACH_FRACTION = 1.0 / 16.0
+#: Default error saturation of orientation tasks [rad].
+MAX_ORIENTATION_ERROR = 0.3
 
 #: Share of dt the QP solves of a cycle may take (``qp.time_budget``).
 DEFAULT_TIME_BUDGET = 0.8
@@ -135,6 +144,29 @@ def _gain(value, where: str):
     return value
 
 
+def reach(robot: RobotModel) -> float:
+    """The robot's reach [m]: the farthest frame from its CoM at the reference posture."""
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.q_reference)
+    com = pin.centerOfMass(robot.model, data, robot.q_reference)
+    return max(float(np.linalg.norm(f.translation - com)) for f in data.oMf)
+
+
+def default_max_error(robot: RobotModel, kind: str) -> float | None:
+    """A task's error saturation when its config gives none (see ``Task.set_max_error``).
+
+    Position and CoM tasks: ``MAX_ERROR_REACH_FRACTION`` of the robot's :func:`reach` (JVRC-1:
+    0.76 m, so 4.8 cm: a far target pulls at P 0.048 at most, which the feet can hold);
+    orientation tasks: ``MAX_ORIENTATION_ERROR``; posture: None (its targets are checked
+    against the joint limits instead).
+    """
+    if kind in ("frame_position", "com"):
+        return MAX_ERROR_REACH_FRACTION * reach(robot)
+    if kind == "frame_orientation":
+        return MAX_ORIENTATION_ERROR
+    return None
+
+
 def build_tasks(robot: RobotModel, cfg: Mapping):
     """Tasks from ``{name: {type, ...}}``."""
     tasks = []
@@ -165,8 +197,10 @@ def build_tasks(robot: RobotModel, cfg: Mapping):
             _section(tcfg, "", where, (*common, "axes"))
             task = TASK_TYPES[kind](name, robot, target=tcfg.get("target"),
                                     axes=tcfg.get("axes", (0, 1, 2)), **kw)
-        if tcfg.get("max_error") is not None:
-            task.set_max_error(_number(tcfg, "max_error", where, None, low=0.0, low_open=True))
+        default = default_max_error(robot, kind)
+        if tcfg.get("max_error") is not None or default is not None:
+            task.set_max_error(_number({k: v for k, v in tcfg.items() if v is not None},
+                                       "max_error", where, default, low=0.0, low_open=True))
         tasks.append(task)
     return tasks
 

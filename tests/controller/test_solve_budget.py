@@ -49,21 +49,24 @@ def test_the_cap_is_what_the_cost_model_leaves_for_the_solve():
     budget.start()
     s, shape = FakeSolver(cold=True), (10, 5, 15)  # 200 elements
     assert budget.admit(s, shape, share=0.5)
-    # (0.005 - init 2e-4) / (iteration 2e-6 x 10 inner per outer)
-    assert s.cap == math.floor((0.005 - 1e-6 * 200) / (1e-8 * 200 * 10))
+    # (0.005 - init 2e-4) / (iteration 2e-6 x 4 inner per outer)
+    assert s.cap == math.floor((0.005 - 1e-6 * 200) / (1e-8 * 200 * 4))
     s.run(30)
     assert budget.spent == pytest.approx(1e-6 * 200 + 30 * 1e-8 * 200)
+    left = (0.01 - budget.spent) / 2  # warm: set-up only; half of what is left
     t = FakeSolver()
-    assert budget.admit(t, shape, remaining=2)  # warm: set-up only; half of what is left
-    left = (0.01 - budget.spent) / 2
-    assert t.cap == math.floor((left - 1e-7 * 200) / (1e-8 * 200 * 10))
+    assert budget.admit(t, shape, remaining=2)
+    assert t.cap == math.floor((left - 1e-7 * 200) / (1e-8 * 200 * 4))
 
 
-def test_a_cycle_whose_solves_use_their_whole_caps_stays_within_its_budget():
+@pytest.mark.parametrize("inner", ["predicted", "worst"])
+def test_a_cycle_whose_solves_use_their_whole_caps_stays_within_its_budget(inner):
     rng = np.random.default_rng(0)
+    costs = SolveCosts()
+    worst = (FakeSolver.max_iter_in + 1) / costs.inner_per_outer  # the overrun a cap allows
     for _ in range(200):  # random cascades: 1 to 6 solves of random shapes, cold or warm
         seconds = float(rng.uniform(1e-3, 5e-3))
-        budget = SolveBudget(seconds, wall_clock=False, costs=SolveCosts())
+        budget = SolveBudget(seconds, wall_clock=False, costs=costs)
         budget.start()
         count = int(rng.integers(1, 7))
         for k in range(count):
@@ -72,8 +75,9 @@ def test_a_cycle_whose_solves_use_their_whole_caps_stays_within_its_budget():
             if not budget.admit(s, shape, share=0.5 if k == 0 else 1.0,
                                 remaining=count - k):
                 break
-            s.run(s.cap * (s.max_iter_in + 1))  # every outer iteration to its inner cap
-        assert budget.spent <= seconds * (1 + 1e-9)
+            per_outer = costs.inner_per_outer if inner == "predicted" else s.max_iter_in + 1
+            s.run(int(s.cap * per_outer))  # every outer iteration it may run
+        assert budget.spent <= seconds * (1 + 1e-9 if inner == "predicted" else worst)
 
 
 def test_no_time_left_is_counted_and_the_solve_not_started():
@@ -186,3 +190,17 @@ def test_a_solve_stopped_by_its_cap_keeps_its_iterate(robot):
         ctl.step(DT, q[7:], imu(q, v))
     assert solver.initialisations == 1  # continued from its iterate, not initialised again
     assert isinstance(solver, ProxQpSolver)
+
+
+def test_a_refused_solve_lets_the_learnt_slowdown_decay():
+    budget = SolveBudget(0.004, wall_clock=True, costs=COSTS)
+    budget.slowdown = 20.0  # learnt at a peak of load
+    shape = (100, 20, 80)  # 10 000 elements: set-up 1 ms, an outer iteration 1 ms
+    refused = 0
+    for _ in range(30):
+        budget.start()
+        s = FakeSolver()
+        if budget.admit(s, shape):
+            break
+        refused += 1
+    assert 0 < refused < 30 and budget.exhausted == refused

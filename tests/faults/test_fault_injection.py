@@ -309,6 +309,29 @@ def test_hand_target_far_away_keeps_the_robot_up(ros_context, executor):
     assert_up(loop, "set-points", "hand target 1.2 m away")
 
 
+USER_HAND = {"tasks": {
+    "posture": {"type": "posture", "kp": 10.0},
+    "com": {"type": "com", "kp": 10.0, "weight": 100.0},
+    "left_hand": {"type": "frame_position", "frame": "l_wrist", "kp": 50.0, "weight": 100.0}}}
+
+
+def test_a_user_frame_task_with_a_far_target_keeps_the_robot_up(ros_context, executor):
+    """A user's own hand task, no max_error given: the default (reach / 16) saturates it."""
+    loop, wire = start(ros_context, executor, controller_params=USER_HAND)
+    task = loop.controller.tasks["left_hand"]
+    assert task.max_error == pytest.approx(0.048, abs=0.002)  # JVRC-1's reach 0.76 m / 16
+    pub = matched_publisher(loop, executor, PointStamped, "/controller/targets/left_hand")
+    msg = PointStamped()
+    msg.header.frame_id = "world"
+    msg.point.x, msg.point.y, msg.point.z = 1.2, 0.2, 0.8
+    pub.publish(msg)
+    assert loop.run_for(3.0)
+    assert loop.controller.rejected == 0  # within targets.max_distance: the target is taken
+    wire.check_commands()
+    assert_up(loop, "set-points", "user task (left_hand) target 1.2 m away",
+              f"max_error {task.max_error:.3f} m by default")
+
+
 def controller_diagnostics(loop, executor, wire, after: int = 0):
     """The controller's next /diagnostics status (key -> value, with level and message)."""
     def found():

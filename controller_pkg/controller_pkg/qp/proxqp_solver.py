@@ -63,9 +63,10 @@ class ProxQpSolver(QpSolver):
         self._shape = None
         #: number of (re)initialisations so far
         self.initialisations = 0
-        #: inner iterations and wall time [s] of the last solve, solved or not (a solve
-        #: budget charges them)
+        #: inner and outer iterations and wall time [s] of the last solve, solved or not (a
+        #: solve budget charges them)
         self.last_iterations = 0
+        self.last_outer_iterations = 0
         self.last_solve_time = 0.0
 
     def reset(self) -> None:
@@ -123,6 +124,7 @@ class ProxQpSolver(QpSolver):
         status = res.info.status
         x = res.x
         self.last_iterations = int(res.info.iter)
+        self.last_outer_iterations = int(res.info.iter_ext)
         self.last_solve_time = time.perf_counter() - t0
         # a NaN or Inf makes the sum non-finite (cheaper than np.isfinite(x).all())
         finite = math.isfinite(x.sum())

@@ -33,9 +33,9 @@ class RelaxingSolver(QpSolver):
     one budget; the hard attempt may spend ``hard_share`` of it (all of it when its solver is
     cold), the relaxation's solves what is left. Each solve's outer iterations are capped to
     its part (by the deterministic cost model, and by the wall clock in real time); when a
-    solve cannot be started, the cycle
-    fails ("time budget exhausted", counted in ``budget_exhausted``) and :class:`InfeasibleQp`
-    is raised: the controller holds its last command.
+    solve cannot be started, the cycle fails ("time budget exhausted", counted in
+    ``budget_exhausted``) and :class:`InfeasibleQp` is raised: the controller holds its last
+    command.
 
     Args:
         make_solver: factory of the ProxQP solvers (tolerance, iteration caps).

@@ -8,19 +8,24 @@ its constraint matrix, :math:`s = (n_{eq} + n_{in})\,n` (rows x columns):
     c_{fixed} = \begin{cases} c_{init} & \text{the solver is (re)initialised} \\
     c_{setup} & \text{else (update + warm start)} \end{cases}
 
-with :math:`i` its inner iterations (at most ``max_iter_in + 1`` per outer one). The
-prediction depends on shapes and iteration counts only, never on the clock, so a lockstep run
-gives the same commands however loaded the machine is; each solve is charged what it did
-(its iterations), and the cycle's later solves (the relaxation's levels) share what is left.
-The default costs (:class:`SolveCosts`) were measured with ProxQP dense on JVRC-1's QPs on a
-2-core machine under a load of 3-4 (``tests/bench/bench_solve_budget.py`` prints them): an
-inner iteration took 15-80 us for :math:`s \approx 10^4` (several active-set changes in one
-iteration make it costly), an update + solve set-up 120-250 us, an initialisation 0.7-0.9 ms.
+with :math:`i` its inner iterations (``inner_per_outer`` per outer one predicted, at most
+``max_iter_in + 1``). The prediction depends on shapes and iteration counts only, never on
+the clock, so a lockstep run gives the same commands however loaded the machine is. Each solve
+is charged what it did (its iterations), and the cycle's later solves (the relaxation's
+levels) share what is left. The default costs (:class:`SolveCosts`) were measured with ProxQP
+dense on JVRC-1's QPs on a 2-core machine under a load of 4-6
+(``tests/bench/bench_solve_budget.py`` prints them): an inner iteration 5-7 ns per element
+(30-40 us for JVRC-1's hard QP, up to 80 us when several active-set changes fall in one), an
+update + solve set-up 12-28 ns, an initialisation about 90 ns (0.5-0.9 ms).
 
 In real time (``wall_clock``) the wall clock caps too: the same prediction, scaled by how much
 slower than predicted the last solves actually ran (the machine's load), against the time
 elapsed since the cycle started. The cap is a prediction: a solve can overrun it by about one
-outer iteration. A solve that cannot get one outer iteration is not started (``exhausted``).
+outer iteration, or by its outer iterations taking more inner ones than predicted (at most
+``(max_iter_in + 1) / inner_per_outer`` times its part; the later solves of the cycle are
+charged what it really did). A solve that cannot get one outer iteration is not started
+(``exhausted``), and the learnt slowdown decays towards 1, so solves are tried again as the
+load falls.
 """
 
 import math
@@ -43,11 +48,16 @@ class SolveCosts:
         init: an initialisation (factorisation from scratch) and its first solve's set-up.
         setup: the update and set-up of a warm-started solve.
         iteration: one inner iteration.
+        inner_per_outer: inner iterations an outer one is predicted to take (not per
+            element). Measured 2-5 on JVRC-1's hard cycles (up to ``max_iter_in + 1`` = 11
+            by the cap): predicting the cap's 11 capped a recovery's hard QP at 6 outer
+            iterations where it needed 12, and the robot fell (``tests/faults``).
     """
 
     init: float = 9e-8
     setup: float = 2e-8
     iteration: float = 5e-9
+    inner_per_outer: float = 4.0
 
 
 class SolveBudget:
@@ -101,7 +111,7 @@ class SolveBudget:
         size = float((n_eq + n_in) * n)
         c = self.costs
         fixed = (c.init if solver.will_initialise(shape) else c.setup) * size
-        per_outer = c.iteration * size * (solver.max_iter_in + 1)
+        per_outer = c.iteration * size * min(c.inner_per_outer, solver.max_iter_in + 1)
         left = (share * self.seconds - self._spent) / max(1, remaining)
         outer = math.floor((left - fixed) / per_outer)
         if self.wall_clock:
@@ -111,6 +121,9 @@ class SolveBudget:
                                           / (self.slowdown * per_outer)))
         if outer < 1:
             self.exhausted += 1
+            # a refused solve measures nothing: without this the slowdown learnt at a peak of
+            # load would refuse every later solve
+            self.slowdown = max(1.0, self.slowdown * (1.0 - SLOWDOWN_RATE))
             return False
         solver.set_outer_cap(outer)
         self._pending = (solver, fixed, c.iteration * size)
