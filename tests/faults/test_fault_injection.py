@@ -283,11 +283,11 @@ def test_meeting_bound_rows_keep_cycles_short(ros_context, executor):
     assert relaxed and all(m.qp_status == ControllerStatus.QP_RELAXED for m in relaxed)
     assert {"elbow/R_ELBOW_P:lower", "elbow/R_ELBOW_P:upper"} <= set(relaxed[-1].relaxed_row_names)
     assert relaxed[-1].max_relaxation > 0
-    # Known gap: the worst cycle is the first, whose hard attempt runs out of iterations before
-    # the relaxation (qp.max_iter x max_iter_in bound it to 2-15 ms, not to dt; 64 ms was seen
-    # on a 2-core machine under a load of 5, 820 ms once under a load of 8); later cycles go to
-    # the relaxation directly (4-9 iterations, 11-14 ms under a load of 8). The bound catches
-    # the uncapped solver (11-16 s a cycle).
+    # The solves are capped by the cycle's budget (qp.time_budget, 0.8 dt, by the
+    # deterministic cost model in this lockstep run: tests/bench/bench_solve_budget.py prints
+    # the solve time per cycle); the worst cycle here is wall time of the whole cycle on a
+    # loaded machine (58 ms seen under a load of 5, preemption included), not the solver's
+    # work. The bound catches the uncapped solver (11-16 s a cycle).
     assert worst < 2000.0
 
 
