@@ -204,3 +204,14 @@ def test_a_refused_solve_lets_the_learnt_slowdown_decay():
             break
         refused += 1
     assert 0 < refused < 30 and budget.exhausted == refused
+
+
+def test_a_solve_that_overran_its_share_takes_the_overrun_from_its_own_part():
+    budget = SolveBudget(0.004, wall_clock=False, costs=COSTS)
+    budget.start()
+    hard = FakeSolver()
+    assert budget.admit(hard, (10, 5, 15), share=0.4)
+    hard.run(hard.cap * 10)  # every outer iteration to its inner cap: over its prediction
+    assert budget.spent > 0.4 * 0.004
+    budget.close_share(0.4)
+    assert budget.spent == pytest.approx(0.4 * 0.004)  # the relaxation keeps its 60 %

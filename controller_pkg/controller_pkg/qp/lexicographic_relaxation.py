@@ -32,11 +32,11 @@ last level's optimum is the hard one's (scaling a cost does not move its minimis
 shift. It is not a guarantee of safety for the robot: a relaxed row is a constraint that did
 not hold, reported as such.
 
-Degraded cases, counted: when a level's QP fails (out of iterations), that level and those
-below keep the relaxation the higher level's x gives them, or, for the first level, the x of
-the tasks under the never-relaxed rows alone (``level_failures``: a relaxation, not the least
-one); when the torque limits cannot hold with
-the contacts at all, they are relaxed first, before every user constraint
+Degraded cases, counted: when a level's QP fails (out of iterations, or out of the cycle's
+time budget), that level and those below keep the relaxation the higher level's x gives them,
+or, for the first level, the x of the tasks under the never-relaxed rows alone
+(``level_failures``: a relaxation, not the least one); when the torque limits cannot hold
+with the contacts at all, they are relaxed first, before every user constraint
 (``torque_relaxations``). Only when the equalities and friction cones alone fail is there no
 relaxed solution.
 
@@ -228,12 +228,18 @@ class LexicographicRelaxation:
             lz = np.concatenate([l[keep] - relax[keep] - tol, l[rows] / scale])
             uz = np.concatenate([u[keep] + relax[keep] + tol, u[rows] / scale])
             solver = self._levels[level]
-            remaining = len(self.order) - index + 1  # this level, those below, the last QP
-            if before_each is not None and not before_each(solver, (n + m, n_eq, k + m),
-                                                           remaining):
+            # the first level solved may take all that is left (without it there is nothing to
+            # command); a later one shares it with those below and the last QP, and when it
+            # gets none it degrades as a level out of iterations does
+            remaining = 1 if x is None else len(self.order) - index + 1
+            admitted = before_each is None or before_each(solver, (n + m, n_eq, k + m),
+                                                          remaining)
+            if not admitted and x is None:
                 return BUDGET_EXHAUSTED
-            sol = solver.solve_arrays(Hz, gz, Az, p.b, Cz, np.maximum(lz, -BOUNDLESS),
-                                      np.minimum(uz, BOUNDLESS))
+            sol = BUDGET_EXHAUSTED
+            if admitted:
+                sol = solver.solve_arrays(Hz, gz, Az, p.b, Cz, np.maximum(lz, -BOUNDLESS),
+                                          np.minimum(uz, BOUNDLESS))
             failure = sol if isinstance(sol, str) else None
             if failure is None:
                 # the relaxation is what x does to the rows, not what the slack says: a level

@@ -32,10 +32,11 @@ class RelaxingSolver(QpSolver):
     Budget (:class:`~controller_pkg.qp.solve_budget.SolveBudget`): the cycle's solves share
     one budget; the hard attempt may spend ``hard_share`` of it (all of it when its solver is
     cold), the relaxation's solves what is left. Each solve's outer iterations are capped to
-    its part (by the deterministic cost model, and by the wall clock in real time); when a
-    solve cannot be started, the cycle fails ("time budget exhausted", counted in
-    ``budget_exhausted``) and :class:`InfeasibleQp` is raised: the controller holds its last
-    command.
+    its part (by the deterministic cost model, and by the wall clock in real time). A solve
+    that cannot be started is counted (``budget_exhausted``); a relaxation level after the
+    first then degrades as one out of iterations does (the levels solved stand), otherwise
+    the cycle fails ("time budget exhausted") and :class:`InfeasibleQp` is raised: the
+    controller holds its last command.
 
     Args:
         make_solver: factory of the ProxQP solvers (tolerance, iteration caps).
@@ -46,7 +47,7 @@ class RelaxingSolver(QpSolver):
     """
 
     def __init__(self, make_solver=ProxQpSolver, *, relax: bool = True,
-                 budget: SolveBudget | None = None, hard_share: float = 0.5,
+                 budget: SolveBudget | None = None, hard_share: float = 0.4,
                  settle_cycles: int = 20):
         if not 0 < hard_share <= 1:
             raise ConfigurationError("qp.hard_share", f"must be in (0, 1], got {hard_share}")
@@ -109,6 +110,8 @@ class RelaxingSolver(QpSolver):
                     return sol
                 self.hard_failures += 1
                 status = sol
+                if self.budget is not None:  # what is left of the budget is the relaxation's
+                    self.budget.close_share(share)
             else:
                 status = BUDGET_EXHAUSTED
             if self.relaxation is None:

@@ -95,6 +95,16 @@ class SolveBudget:
         self._spent = 0.0
         self._t0 = time.perf_counter()
 
+    def close_share(self, share: float) -> None:
+        """Charge what was spent so far at most ``share`` of the budget.
+
+        A solve that overran its prediction (its outer iterations took more inner ones than
+        predicted) then takes its overrun from its own part, not from the solves after it
+        (the wall clock, in real time, still counts the time it really took).
+        """
+        self._settle()
+        self._spent = min(self._spent, share * self.seconds)
+
     def admit(self, solver, shape: tuple[int, int, int], share: float = 1.0,
               remaining: int = 1) -> bool:
         """Cap ``solver``'s outer iterations for a solve of ``shape``; False: no time left.
