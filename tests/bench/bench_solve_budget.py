@@ -1,8 +1,8 @@
 """Benchmark of the QP solve budget: ``python tests/bench/bench_solve_budget.py``.
 
 The worst cycles come from QPs that cannot all hold: the fault suite's solver cases (a joint
-bound's lower and upper rows crossed, a CoM polygon outside the feet, a hand target 1.2 m
-away) and the campaign's ``incompatible`` class (shoulder windows ramped shut against an elbow
+bound's lower and upper rows crossed, a CoM polygon at the toes, away from the CoM, a hand
+target 1.2 m away) and the campaign's ``incompatible`` class (shoulder windows ramped shut against an elbow
 distance). Each is played in lockstep in this process (``campaign.lockstep_run``: the
 simulator and the controller library, no DDS), with the iteration caps alone (``before``:
 ``qp.time_budget: 0``, last session's default), with the default budget (``after``: 0.8 dt,
@@ -52,9 +52,11 @@ def cases(n_incompatible: int, duration: float) -> dict[str, dict]:
         "meeting rows": _fault_case("meeting_rows", window, [
             {"t": 0.2, "bound": "elbow", "row": 0, "value": elbow + 0.3},
             {"t": 0.2, "bound": "elbow", "row": 1, "value": elbow - 0.3}], duration),
-        "CoM polygon off the feet": _fault_case("com_polygon_off", {"off": {
+        # (a polygon sharing no point with the feet is now refused: this one overlaps their
+        # front edge by about 2 cm, well ahead of the CoM)
+        "CoM polygon at the toes": _fault_case("com_polygon_toes", {"toes": {
             "type": "com_polygon",
-            "vertices": [[0.35, -0.1], [0.45, -0.1], [0.45, 0.1], [0.35, 0.1]],
+            "vertices": [[0.10, -0.1], [0.25, -0.1], [0.25, 0.1], [0.10, 0.1]],
             "formulation": {"type": "adaptive_gains", "h_d": 0.03}}}, [], duration),
         "hand 1.2 m away": _fault_case("hand_far", {}, [
             {"t": 0.1, "target": "right_hand", "point": [1.2, -0.2, 0.8]}], duration),
