@@ -1,8 +1,8 @@
 """Benchmark of the QP solve budget: ``python tests/bench/bench_solve_budget.py``.
 
 The worst cycles come from QPs that cannot all hold: the fault suite's solver cases (a joint
-bound's lower and upper rows crossed, a CoM polygon at the toes, away from the CoM, a hand
-target 1.2 m away) and the campaign's ``incompatible`` class (shoulder windows ramped shut against an elbow
+bound's lower and upper rows crossed, a CoM polygon at the toes, a hand target 1.2 m away)
+and the campaign's ``incompatible`` class (shoulder windows ramped shut against an elbow
 distance). Each is played in lockstep in this process (``campaign.lockstep_run``: the
 simulator and the controller library, no DDS), with the iteration caps alone (``before``:
 ``qp.time_budget: 0``, last session's default), with the default budget (``after``: 0.8 dt,

@@ -139,7 +139,11 @@ def _posture_task(kp: float = 10.0) -> dict:
     return {"type": "posture", "kp": float(kp)}
 
 
-_COM_TASK = {"type": "com", "kp": 10.0, "weight": 100.0}
+#: The campaign's tasks pull unsaturated (hard approaches on purpose): the controller's default
+#: error saturation (``config.default_max_error``) is for a user's set-points.
+UNSATURATED = 10.0
+
+_COM_TASK = {"type": "com", "kp": 10.0, "weight": 100.0, "max_error": UNSATURATED}
 
 
 def _elbow_drive(rng, side: str) -> tuple[dict, dict]:
@@ -174,7 +178,7 @@ def collision_frame(rng, name: str, duration: float) -> tuple[dict, bool]:
            "delta_min": [float(rng.uniform(0.03, 0.06))]}
     tasks = {"posture": _posture_task(), "com": _COM_TASK,
              "hand": {"type": "frame_position", "frame": frame, "kp": float(rng.uniform(20, 50)),
-                      "weight": 100.0}}
+                      "weight": 100.0, "max_error": UNSATURATED}}
     timeline = [{"t": 0.1 * duration, "target": "hand", "point": target.round(4).tolist()}]
     return _base(name, f"{side} hand driven into {obstacle} by a frame target", duration,
                  "distance", "collision", cfg, tasks, timeline), True
@@ -226,7 +230,8 @@ def _reach_task(rng) -> tuple[dict, list]:
     s = -1.0 if side == "R" else 1.0
     point = [float(rng.uniform(0.55, 0.75)), s * float(rng.uniform(0.1, 0.3)),
              float(rng.uniform(0.8, 1.0))]
-    task = {"type": "frame_position", "frame": HANDS[side][0], "kp": 30.0, "weight": 100.0}
+    task = {"type": "frame_position", "frame": HANDS[side][0], "kp": 30.0, "weight": 100.0,
+            "max_error": UNSATURATED}
     return task, point
 
 
@@ -311,7 +316,8 @@ def cartesian_box(rng, name: str, duration: float) -> tuple[dict, bool]:
     cfg = {"type": "cartesian_box", "frame": frame, "lower": (p - half).round(4).tolist(),
            "upper": (p + half).round(4).tolist()}
     tasks = {"posture": _posture_task(), "com": _COM_TASK,
-             "hand": {"type": "frame_position", "frame": frame, "kp": 30.0, "weight": 100.0}}
+             "hand": {"type": "frame_position", "frame": frame, "kp": 30.0, "weight": 100.0,
+                      "max_error": UNSATURATED}}
     timeline = [{"t": 0.1 * duration, "target": "hand", "point": target.round(4).tolist()}]
     return _base(name, f"{side} hand target {'xyz'[axis]} {sign:+.0f} outside its box",
                  duration, "box", "hand_box", cfg, tasks, timeline), True
