@@ -92,3 +92,11 @@ class ParamsFileError(ControllerError):
     def __init__(self, path: str, message: str, line: int | None = None):
         self.path, self.line = path, line
         super().__init__(f"{path}{f':{line}' if line else ''}: {message}")
+
+
+class SolveBudgetExhausted(InfeasibleQp):
+    """The cycle's QP solve budget ran out before a command was found (``qp.time_budget``).
+
+    Not a QP without a solution: the time to find one was spent. The caller holds, as for a
+    failure; a node counts it as a missed deadline.
+    """

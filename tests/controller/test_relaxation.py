@@ -7,7 +7,7 @@ import pytest
 from test_controller import DT, config, imu, standing_q
 
 from controller_pkg.config import build_controller
-from controller_pkg.errors import ConfigurationError, InfeasibleQp
+from controller_pkg.errors import ConfigurationError, InfeasibleQp, SolveBudgetExhausted
 from controller_pkg.qp import ProxQpSolver, QpLayout, QpProblem
 from controller_pkg.qp.lexicographic_relaxation import LexicographicRelaxation
 from controller_pkg.qp.relaxing_solver import RELAXED, RelaxingSolver
@@ -149,7 +149,7 @@ def test_a_spent_time_budget_fails_the_cycle_and_is_counted(robot):
     assert isinstance(solver, RelaxingSolver)
     solver.budget = SolveBudget(1e-9, wall_clock=False)
     q, v = standing_q(robot), np.zeros(robot.nv)
-    with pytest.raises(InfeasibleQp, match="time budget exhausted"):
+    with pytest.raises(SolveBudgetExhausted, match="time budget exhausted"):
         ctl.step(0.0, q[7:], imu(q, v))
     assert solver.budget_exhausted >= 1
 

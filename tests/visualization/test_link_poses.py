@@ -70,7 +70,9 @@ def test_simulator_link_poses_are_the_current_true_state(robot):
     from sim_bridge.parameters import simulator_config, validate
     from sim_bridge.simulator import Simulator
 
-    sim = Simulator(robot, simulator_config(validate({}), robot.joint_names))
+    # no command tolerance: this test moves the arm 0.5 rad in one command (rate-limited)
+    sim = Simulator(robot, simulator_config(validate({"command.tolerance": 0.0}),
+                                            robot.joint_names))
     q_cmd = robot.q_reference[7:].copy()
     q_cmd[robot.joint_index("R_SHOULDER_P")] -= 0.5  # the arm moves: stale poses would show
     links = LinkPoses(robot)

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from controller_pkg.errors import ConfigurationError, InfeasibleQp
+from controller_pkg.errors import ConfigurationError, InfeasibleQp, SolveBudgetExhausted
 from controller_pkg.qp.lexicographic_relaxation import BUDGET_EXHAUSTED, LexicographicRelaxation
 from controller_pkg.qp.proxqp_solver import ProxQpSolver
 from controller_pkg.qp.qp_problem import QpProblem
@@ -35,8 +35,8 @@ class RelaxingSolver(QpSolver):
     its part (by the deterministic cost model, and by the wall clock in real time). A solve
     that cannot be started is counted (``budget_exhausted``); a relaxation level after the
     first then degrades as one out of iterations does (the levels solved stand), otherwise
-    the cycle fails ("time budget exhausted") and :class:`InfeasibleQp` is raised: the
-    controller holds its last command.
+    the cycle fails ("time budget exhausted"): :class:`SolveBudgetExhausted` (an
+    :class:`InfeasibleQp`) is raised and the controller holds its last command.
 
     Args:
         make_solver: factory of the ProxQP solvers (tolerance, iteration caps).
@@ -115,7 +115,8 @@ class RelaxingSolver(QpSolver):
             else:
                 status = BUDGET_EXHAUSTED
             if self.relaxation is None:
-                raise InfeasibleQp(problem.copy(), status)
+                error = SolveBudgetExhausted if status == BUDGET_EXHAUSTED else InfeasibleQp
+                raise error(problem.copy(), status)
 
         def before_each(solver, shape, remaining):
             return self._admit(solver, shape, 1.0, remaining)
@@ -123,7 +124,8 @@ class RelaxingSolver(QpSolver):
         relaxed = self.relaxation.solve(problem, before_each)
         if isinstance(relaxed, str):
             self._relaxing = self.settle_cycles
-            raise InfeasibleQp(problem.copy(), f"{status}; then {relaxed}")
+            error = SolveBudgetExhausted if relaxed == BUDGET_EXHAUSTED else InfeasibleQp
+            raise error(problem.copy(), f"{status}; then {relaxed}")
         if np.any(relaxed.relaxation > RELAXED_ROW):
             self.relaxed_cycles += 1
             self._relaxing = self.settle_cycles

@@ -41,7 +41,7 @@ from sensor_msgs.msg import Imu, JointState
 from constraint_msgs.msg import BoundCommand, ConstraintStateArray, ControllerStatus
 from controller_pkg.collision import CollisionPair, fallback_count
 from controller_pkg.config import build_controller
-from controller_pkg.errors import ConfigurationError, ControllerError
+from controller_pkg.errors import ConfigurationError, ControllerError, SolveBudgetExhausted
 from controller_pkg.parameter_tree import CONFIG_PREFIXES, flatten, unflatten
 from controller_pkg.params_file import unknown_key_message, unknown_keys
 from controller_pkg.robot_model import JVRC1_FINGER_JOINTS, RobotModel
@@ -515,7 +515,11 @@ class QpControllerNode(Node):
         try:
             result = self.controller.step(self.t, q_meas, self.imu)
         except ControllerError as exc:
-            self.qp_failures += 1
+            # out of solve budget: a deadline the QP missed (held), not a QP without solution
+            if isinstance(exc, SolveBudgetExhausted):
+                self.missed_deadlines += 1
+            else:
+                self.qp_failures += 1
             self.controller.hold()
             self._warn(f"control cycle {self.cycles} failed, holding the last command: {exc}",
                        "qp_failure")
