@@ -70,17 +70,18 @@ class SolveTimes:
     """Wall time of every RelaxingSolver.solve (failed ones too) and of every ProxQP solve."""
 
     def __init__(self):
-        self.cycles, self.solves = [], []
+        self.cycles, self.solves, self.work = [], [], []
         solve = relaxing_solver.RelaxingSolver.solve
         arrays = proxqp_solver.ProxQpSolver.solve_arrays
         times = self
 
         def timed_solve(self, problem):
-            t0 = time.perf_counter()
+            t0, first = time.perf_counter(), len(times.solves)
             try:
                 return solve(self, problem)
             finally:
                 times.cycles.append(time.perf_counter() - t0)
+                times.work.append(predicted(times.solves[first:]))
 
         def timed_arrays(self, H, g, A, b, C, l, u):
             cold = self.will_initialise((H.shape[0], A.shape[0], C.shape[0]))
@@ -92,9 +93,20 @@ class SolveTimes:
         relaxing_solver.RelaxingSolver.solve = timed_solve
         proxqp_solver.ProxQpSolver.solve_arrays = timed_arrays
 
-    def take(self) -> np.ndarray:
-        out, self.cycles = np.asarray(self.cycles), []
+    def take(self) -> tuple[np.ndarray, np.ndarray]:
+        """(wall time, predicted cost) of each cycle's solves since the last take [s]."""
+        out = np.asarray(self.cycles), np.asarray(self.work)
+        self.cycles, self.work = [], []
         return out
+
+
+MODEL = SolveCosts()
+
+
+def predicted(solves, c: SolveCosts = MODEL) -> float:
+    """The cost model's figure for a cycle's solves (its work, whatever the load) [s]."""
+    return sum((c.init if cold else c.setup) * size + c.iteration * size * it
+               for size, cold, it, _ in solves)
 
 
 def measured_costs(solves) -> SolveCosts:
@@ -132,6 +144,7 @@ def main() -> None:
     variants = {"before": {"time_budget": 0.0}, "after": {},
                 "after, wall clock": {"wall_clock": "on"}}
     per = {(c, v): [] for c in runs for v in variants}
+    work = {k: [] for k in per}
     held = dict.fromkeys(per, 0)
     t0 = time.perf_counter()
     for _ in range(args.repeats):
@@ -140,7 +153,9 @@ def main() -> None:
                 scenario = parse_scenario({**raw, "controller": {
                     **raw["controller"], "qp": {**raw["controller"].get("qp", {}), **qp}}})
                 run = run_lockstep(scenario)
-                per[case, variant].append(times.take())
+                wall, model = times.take()
+                per[case, variant].append(wall)
+                work[case, variant].append(model)
                 held[case, variant] += run.qp_failures
     print(f"JVRC-1, lockstep, dt {DT * 1e3:g} ms, {args.duration:g} s a run, {args.repeats} "
           f"repeat(s); wall {time.perf_counter() - t0:.0f} s; load "
@@ -154,9 +169,18 @@ def main() -> None:
             print(row(f"{variant}: {case}", t, held[case, variant]))
         every = np.concatenate([np.concatenate(per[c, variant]) for c in runs])
         worst[variant] = every.max()
+        # where the worst cycles fall: the first ones of a run (cold solvers) or later
+        late = np.concatenate([t[10:] for c in runs for t in per[c, variant]])
+        print(row(f"{variant}: all, past each run's first 10 cycles", late, 0))
         print(row(f"{variant}: all", every, sum(held[c, variant] for c in runs)))
     for variant in list(variants)[1:]:
         print(f"p100 {variant} / before: {worst[variant] / worst['before']:.3f}")
+    print("the solver's work per cycle, by the cost model (load-independent) [ms]: p99 / p100 "
+          "(p100 / dt)")
+    for variant in variants:
+        w = 1e3 * np.concatenate([np.concatenate(work[c, variant]) for c in runs])
+        print(f"  {variant:<20} {np.percentile(w, 99):6.2f} / {w.max():6.2f} "
+              f"({100 * w.max() / (1e3 * DT):.0f}%)")
     fit, model = measured_costs(times.solves), SolveCosts()
     print("cost model per element of (n_eq + n_in) x n [ns]: "
           + ", ".join(f"{k} {1e9 * getattr(model, k):.1f} (median on this run "

@@ -59,6 +59,7 @@ class RelaxingSolver(QpSolver):
         self.hard_share = float(hard_share)
         self.settle_cycles = int(settle_cycles)
         self._relaxing = 0  # cycles left before the hard QP is tried again
+        self._after_relaxation = False  # the last cycle was answered by the relaxation
         #: cumulative counts: cycles relaxed, hard attempts that failed
         self.relaxed_cycles = 0
         self.hard_failures = 0
@@ -88,9 +89,12 @@ class RelaxingSolver(QpSolver):
         if self.relaxation is not None:
             self.relaxation.reset()
         self._relaxing = 0
+        self._after_relaxation = False
 
-    def _admit(self, solver, shape, share: float, remaining: int = 1) -> bool:
-        return self.budget is None or self.budget.admit(solver, shape, share, remaining)
+    def _admit(self, solver, shape, share: float, remaining: int = 1,
+               strict: bool = False) -> bool:
+        return self.budget is None or self.budget.admit(solver, shape, share, remaining,
+                                                        strict)
 
     def solve(self, problem: QpProblem) -> QpSolution:
         """See :meth:`QpSolver.solve`; raises InfeasibleQp when even the relaxation fails."""
@@ -104,9 +108,13 @@ class RelaxingSolver(QpSolver):
             # tens of iterations (about 40 on JVRC-1), and the relaxation after it would be
             # cold too: it may use the whole budget
             share = 1.0 if self.hard.will_initialise(shape) else self.hard_share
-            if self._admit(self.hard, shape, share):
+            # tried again after relaxed cycles, the hard QP is a guess that often fails: it
+            # must not overrun its share (predicted at the inner cap; a hard retry that did,
+            # 20 cycles apart, made the worst cycles of the incompatible class, 10 ms)
+            if self._admit(self.hard, shape, share, strict=self._after_relaxation):
                 sol = self.hard.solve_arrays(p.H, p.g, p.A, p.b, p.C, p.l, p.u)
                 if not isinstance(sol, str):
+                    self._after_relaxation = False
                     return sol
                 self.hard_failures += 1
                 status = sol
@@ -121,6 +129,7 @@ class RelaxingSolver(QpSolver):
         def before_each(solver, shape, remaining):
             return self._admit(solver, shape, 1.0, remaining)
 
+        self._after_relaxation = True
         relaxed = self.relaxation.solve(problem, before_each)
         if isinstance(relaxed, str):
             self._relaxing = self.settle_cycles

@@ -106,7 +106,7 @@ class SolveBudget:
         self._spent = min(self._spent, share * self.seconds)
 
     def admit(self, solver, shape: tuple[int, int, int], share: float = 1.0,
-              remaining: int = 1) -> bool:
+              remaining: int = 1, strict: bool = False) -> bool:
         """Cap ``solver``'s outer iterations for a solve of ``shape``; False: no time left.
 
         Args:
@@ -115,13 +115,16 @@ class SolveBudget:
             share: the fraction of the budget spent by the end of this solve, in (0, 1].
             remaining: solves still to come this cycle, this one included (>= 1): this one
                 gets an equal part of what is left.
+            strict: predict every outer iteration at its inner cap (``max_iter_in + 1``),
+                for a speculative solve that must not overrun its part.
         """
         self._settle()
         n, n_eq, n_in = shape
         size = float((n_eq + n_in) * n)
         c = self.costs
         fixed = (c.init if solver.will_initialise(shape) else c.setup) * size
-        per_outer = c.iteration * size * min(c.inner_per_outer, solver.max_iter_in + 1)
+        inner = solver.max_iter_in + 1
+        per_outer = c.iteration * size * (inner if strict else min(c.inner_per_outer, inner))
         left = (share * self.seconds - self._spent) / max(1, remaining)
         outer = math.floor((left - fixed) / per_outer)
         if self.wall_clock:
