@@ -113,12 +113,10 @@ def test_adaptive_gains_chatter_less_than_every_baseline(campaign):
         assert r <= target
 
 
-@pytest.mark.xfail(strict=True, reason="HF chattering median adaptive/velocity_damper is 0.15 "
-                   "on this short campaign (2 s scenarios; 0.09 before the relaxed QP, when the "
-                   "damper's failed cycles held commands); the issue's target is <= 0.1 (see "
-                   "bench_campaign for 30 x 4 s: there the classes whose row never binds, or "
-                   "is relaxed for every formulation, hold the median up)")
 def test_adaptive_gains_chatter_10x_less_than_the_damper(campaign):
+    # 0.15 on this short campaign with the iteration caps alone (then a strict xfail); holds
+    # since the QP solve budget (qp.time_budget), which changes the baselines' relaxed cycles
+    # (see bench_campaign for 30 x 4 s)
     assert ratio_median(campaign.scores, "velocity_damper", "hf_chattering") <= 0.1
 
 
@@ -151,9 +149,10 @@ def test_no_qp_failure_is_left_unhandled(campaign):
     assert not failed, failed
 
 
-@pytest.mark.xfail(strict=True, reason="viability (eq. 21): 36 failed cycles, even with the "
-                   "relaxed QP, on the two CoM polygon scenarios, where it falls")
 def test_no_qp_failure_with_eq21_viability(campaign):
+    # 36 (then 149) failed cycles on the CoM polygon scenarios with the iteration caps alone (a
+    # strict xfail); none since the solve budget (a capped solve keeps its iterate, a level out
+    # of time degrades instead of failing the cycle)
     assert not any(s.qp_failures for s in campaign.scores if s.formulation == "viability")
 
 

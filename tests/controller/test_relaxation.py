@@ -110,7 +110,12 @@ KNEES = {
 def test_an_infeasible_cycle_is_relaxed_and_reported(robot):
     ctl = build_controller(config(constraints=KNEES, qp={}), robot)
     q, v = standing_q(robot), np.zeros(robot.nv)
-    r = ctl.step(0.0, q[7:], imu(q, v))
+    # cold and infeasible, the first cycle's hard QP may spend most of the solve budget, and
+    # what is left does not initialise the relaxation: held, counted
+    with pytest.raises(SolveBudgetExhausted, match="time budget exhausted"):
+        ctl.step(0.0, q[7:], imu(q, v))
+    assert ctl.solver.budget_exhausted == 1
+    r = ctl.step(DT, q[7:], imu(q, v))
     assert r.qp_status == RELAXED
     assert set(r.relaxed_rows) == {"knee/L_KNEE:lower", "knee_r/R_KNEE:upper"}
     states = {s.name: s for s in r.constraints}
@@ -122,7 +127,7 @@ def test_an_infeasible_cycle_is_relaxed_and_reported(robot):
     assert np.all(r.command.q <= robot.limits.q_max) and np.all(r.command.q >= robot.limits.q_min)
     assert ctl.solver.relaxed_cycles == 1 and ctl.solver.hard_failures == 1
     # the next cycle goes to the relaxation at once (a failing hard attempt costs its cap)
-    r = ctl.step(DT, q[7:], imu(q, v))
+    r = ctl.step(2 * DT, q[7:], imu(q, v))
     assert r.qp_status == RELAXED and ctl.solver.hard_failures == 1
 
 

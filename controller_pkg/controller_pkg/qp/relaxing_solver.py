@@ -13,6 +13,8 @@ from controller_pkg.qp.solve_budget import SolveBudget
 RELAXED = "relaxed"
 #: A row counts as relaxed above this violation [row units].
 RELAXED_ROW = 1e-6
+#: Share of the budget a cold hard QP may spend (its initialisation and some 40 iterations).
+COLD_HARD_SHARE = 0.75
 
 
 class RelaxingSolver(QpSolver):
@@ -30,13 +32,13 @@ class RelaxingSolver(QpSolver):
        relaxed, the hard QP is tried again.
 
     Budget (:class:`~controller_pkg.qp.solve_budget.SolveBudget`): the cycle's solves share
-    one budget; the hard attempt may spend ``hard_share`` of it (all of it when its solver is
-    cold), the relaxation's solves what is left. Each solve's outer iterations are capped to
-    its part (by the deterministic cost model, and by the wall clock in real time). A solve
-    that cannot be started is counted (``budget_exhausted``); a relaxation level after the
-    first then degrades as one out of iterations does (the levels solved stand), otherwise
-    the cycle fails ("time budget exhausted"): :class:`SolveBudgetExhausted` (an
-    :class:`InfeasibleQp`) is raised and the controller holds its last command.
+    one budget; the hard attempt may spend ``hard_share`` of it (``COLD_HARD_SHARE`` when
+    its solver is cold), the relaxation's solves what is left. Each solve's outer iterations
+    are capped to its part (by the deterministic cost model, and by the wall clock in real
+    time). A solve that cannot be started is counted (``budget_exhausted``); a relaxation
+    level after the first then degrades as one out of iterations does (the levels solved
+    stand), otherwise the cycle fails ("time budget exhausted"): :class:`SolveBudgetExhausted`
+    (an :class:`InfeasibleQp`) is raised and the controller holds its last command.
 
     Args:
         make_solver: factory of the ProxQP solvers (tolerance, iteration caps).
@@ -47,7 +49,7 @@ class RelaxingSolver(QpSolver):
     """
 
     def __init__(self, make_solver=ProxQpSolver, *, relax: bool = True,
-                 budget: SolveBudget | None = None, hard_share: float = 0.4,
+                 budget: SolveBudget | None = None, hard_share: float = 0.6,
                  settle_cycles: int = 20):
         if not 0 < hard_share <= 1:
             raise ConfigurationError("qp.hard_share", f"must be in (0, 1], got {hard_share}")
@@ -105,9 +107,9 @@ class RelaxingSolver(QpSolver):
             p = problem
             shape = (p.H.shape[0], p.A.shape[0], p.C.shape[0])
             # cold (first cycle, reset, new shapes), the hard QP needs its initialisation and
-            # tens of iterations (about 40 on JVRC-1), and the relaxation after it would be
-            # cold too: it may use the whole budget
-            share = 1.0 if self.hard.will_initialise(shape) else self.hard_share
+            # tens of iterations (about 40 on JVRC-1): it may use most of the budget, the rest
+            # left for a (cold) relaxation
+            share = COLD_HARD_SHARE if self.hard.will_initialise(shape) else self.hard_share
             # tried again after relaxed cycles, the hard QP is a guess that often fails: it
             # must not overrun its share (predicted at the inner cap; a hard retry that did,
             # 20 cycles apart, made the worst cycles of the incompatible class, 10 ms)
@@ -129,13 +131,15 @@ class RelaxingSolver(QpSolver):
         def before_each(solver, shape, remaining):
             return self._admit(solver, shape, 1.0, remaining)
 
-        self._after_relaxation = True
         relaxed = self.relaxation.solve(problem, before_each)
         if isinstance(relaxed, str):
             self._relaxing = self.settle_cycles
             error = SolveBudgetExhausted if relaxed == BUDGET_EXHAUSTED else InfeasibleQp
             raise error(problem.copy(), f"{status}; then {relaxed}")
-        if np.any(relaxed.relaxation > RELAXED_ROW):
+        # a hard QP tried after rows were relaxed is a guess; after "nothing relaxed" (the hard
+        # one only ran out of its share) it is not
+        self._after_relaxation = bool(np.any(relaxed.relaxation > RELAXED_ROW))
+        if self._after_relaxation:
             self.relaxed_cycles += 1
             self._relaxing = self.settle_cycles
             text = RELAXED
