@@ -133,21 +133,26 @@ def test_encoder_spike(ros_context, executor, joint, spike):
               f"{s.measurement_outliers} outliers replaced")
 
 
-def test_encoder_nan_samples_are_rejected_and_held(ros_context, executor):
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf, 1e9])
+def test_encoder_non_finite_or_huge_samples_are_refused_and_held(ros_context, executor,
+                                                                   value):
     loop, wire = start(ros_context, executor)
     at = loop.sim.steps + 10
 
     def fault(step, q):
         if at <= step < at + 5:
-            q[3] = np.nan
+            q[3] = value
         return q
 
     inject_joints(loop, fault)
     assert loop.run_for(1.0)
     s = status(loop)
-    assert s.rejected_inputs >= 5 and s.qp_status == ControllerStatus.QP_SOLVED
+    # a non-finite sample is rejected; a finite but impossible one is an outlier, replaced
+    refused = s.rejected_inputs + s.measurement_outliers
+    assert refused >= 5 and s.qp_status == ControllerStatus.QP_SOLVED
     wire.check_commands()
-    assert_up(loop, "encoder NaN", "5 samples", f"{s.rejected_inputs} rejected")
+    assert_up(loop, "encoder value", f"{value:g}, 5 samples",
+              f"{s.rejected_inputs} rejected, {s.measurement_outliers} outliers replaced")
 
 
 @pytest.mark.parametrize("degrees", [10.0, 20.0])
@@ -176,6 +181,33 @@ def test_imu_reports_a_tilt_that_is_not_there(ros_context, executor, degrees):
     wire.check_commands()
     assert_up(loop, "IMU tilt", f"{degrees:.0f} deg for 1 s",
               f"{s.measurement_outliers} outliers")
+
+
+@pytest.mark.parametrize("field", ["orientation", "angular_velocity"])
+@pytest.mark.parametrize("value", [np.nan, np.inf])
+def test_imu_non_finite_samples_are_refused_and_held(ros_context, executor, field, value):
+    loop, wire = start(ros_context, executor)
+    sim = loop.sim.sim
+    read = sim.read_imu
+    t0 = loop.sim.steps + 10
+
+    def faulty():
+        r = read()
+        if t0 <= loop.sim.steps < t0 + 5:
+            quat, gyro = np.array(r.orientation_xyzw), np.array(r.angular_velocity)
+            (quat if field == "orientation" else gyro)[0] = value
+            return type(r)(orientation_xyzw=quat, angular_velocity=gyro,
+                           linear_acceleration=r.linear_acceleration)
+        return r
+
+    sim.read_imu = faulty
+    assert loop.run_for(1.0)
+    s = status(loop)
+    assert s.rejected_inputs + s.measurement_outliers >= 5
+    assert s.qp_status == ControllerStatus.QP_SOLVED
+    wire.check_commands()
+    assert_up(loop, "IMU value", f"{field} {value:g}, 5 samples",
+              f"{s.rejected_inputs} rejected, {s.measurement_outliers} outliers")
 
 
 def test_joint_states_stamped_far_in_the_future_do_not_lock_the_controller(ros_context,
