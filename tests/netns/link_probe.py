@@ -14,6 +14,7 @@ Run: ``python link_probe.py closed_loop|listen SECONDS [MIN_COMMANDS]``.
 """
 
 import json
+import struct
 import sys
 import time
 
@@ -36,15 +37,21 @@ class Probe(Node):
         self.sim_diagnostics = {}
         self.status_count = 0
         reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        self.create_subscription(JointState, "/joint_states", self.on_state, reliable)
-        self.create_subscription(JointState, "/joint_commands", self.on_command, reliable)
+        # raw: only the header's stamp is read (4 + 8 bytes), so that the probe keeps up under
+        # load (deserialising every JointState in Python, it once matched 463 of 1000 pairs)
+        self.create_subscription(JointState, "/joint_states", self.on_state, reliable, raw=True)
+        self.create_subscription(JointState, "/joint_commands", self.on_command, reliable,
+                                 raw=True)
         self.create_subscription(ControllerStatus, "/controller/status", self.on_status, 100)
         self.create_subscription(Odometry, "/sim/ground_truth/base", self.on_base, 100)
         self.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 10)
 
     @staticmethod
-    def _key(msg) -> int:
-        return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    def _key(data: bytes) -> int:
+        # CDR: a 4-byte encapsulation header, then the Header's stamp (int32 sec, uint32 nanosec)
+        order = "<" if data[1] == 1 else ">"
+        sec, nanosec = struct.unpack_from(order + "iI", data, 4)
+        return sec * 1_000_000_000 + nanosec
 
     def on_state(self, msg, info):
         self.states.setdefault(self._key(msg), info["source_timestamp"])
