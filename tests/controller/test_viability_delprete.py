@@ -11,8 +11,9 @@ import math
 
 import numpy as np
 import pytest
+from test_formulation_rows import rows  # the rows builder of the formulation tests
 
-from controller_pkg.constraints import ConstraintKind, ConstraintRows
+from controller_pkg.constraints import ConstraintKind
 from controller_pkg.errors import ConstraintDefinitionError
 from controller_pkg.formulations import FORMULATIONS, Viability, ViabilityDelPrete
 
@@ -61,14 +62,6 @@ def tsid_bounds(q, dq, q_min, q_max, dd_max, dt):
     lb = max(lb_pos, lb_via, -BIG, -BIG)
     ub = min(ub_pos, ub_via, BIG, BIG)
     return lb, ub
-
-
-def rows(h, hd, drift=0.0, kind=ConstraintKind.POSITION):
-    h = np.atleast_1d(np.asarray(h, dtype=float))
-    m = h.size
-    return ConstraintRows(kind, h, np.broadcast_to(np.asarray(hd, float), (m,)).copy(),
-                          np.ones((m, 1)), np.full(m, drift), h.copy(), np.zeros(m),
-                          np.zeros(m), tuple(f"r{i}" for i in range(m)))
 
 
 def states(n=400, seed=3):

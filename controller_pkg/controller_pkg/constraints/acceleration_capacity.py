@@ -28,6 +28,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from controller_pkg.contacts.foot_contact import sole_corners
 from controller_pkg.kinematics import KinematicsState, make_kinematics
 from controller_pkg.robot_model import RobotModel
 
@@ -74,10 +75,7 @@ class AccelerationCapacity:
         self._free = free  # 1 where a joint's acceleration counts
         self._servo = 2.0 * robot.limits.v_max / (VELOCITY_REVERSAL_PERIODS * dt)
         self._g = float(np.linalg.norm(robot.model.gravity.linear))
-        # the soles' corners in their joints' frames: (joint id, corners (4, 3)) per contact
-        self._soles = [(c.joint_id, c.corners @ c.joint_to_sole.rotation.T
-                        + c.joint_to_sole.translation)
-                       for c in contacts if hasattr(c, "corners")]
+        self._contacts = list(contacts)
         #: per velocity index, [unit/s^2]: 0 for the base and the joints carrying a contact
         self.joint = np.zeros(robot.nv)
         #: the support polygon's corners in the world, shape (k, 3) (k = 0: no contact)
@@ -92,10 +90,9 @@ class AccelerationCapacity:
 
         The feet in contact do not move while standing (as for :class:`SupportPolygon`).
         """
-        d = kin.data
-        if self._soles:
-            self.corners = np.concatenate([P @ d.oMi[j].rotation.T + d.oMi[j].translation
-                                           for j, P in self._soles])
+        corners = sole_corners(self._contacts, kin)
+        if corners.size:
+            self.corners = corners
             self._corners_xy_T = self.corners[:, :2].T.copy()
             self._ground = float(self.corners[:, 2].mean())
 

@@ -5,6 +5,7 @@ from scipy.spatial import ConvexHull
 
 from controller_pkg.constraints.bound import Bound
 from controller_pkg.constraints.com_polygon import BOUND_LIMITS, ComPolygon
+from controller_pkg.contacts.foot_contact import sole_corners
 from controller_pkg.errors import ConstraintDefinitionError
 from controller_pkg.kinematics import KinematicsState, make_kinematics
 from controller_pkg.robot_model import RobotModel
@@ -12,11 +13,7 @@ from controller_pkg.robot_model import RobotModel
 
 def support_hull(contacts, kin: KinematicsState) -> np.ndarray:
     """Ground-plane hull of the contacts' sole corners at ``kin``, counter-clockwise, (k, 2)."""
-    corners = []
-    for c in contacts:
-        sole = kin.data.oMi[c.joint_id] * c.joint_to_sole
-        corners.extend((sole.rotation @ p + sole.translation)[:2] for p in c.corners)
-    points = np.array(corners)
+    points = sole_corners(contacts, kin)[:, :2]
     return points[ConvexHull(points).vertices]
 
 

@@ -18,6 +18,16 @@ JVRC1_SOLE_CENTER = (0.038, 0.0, -0.1077)
 JVRC1_SOLE_HALF_SIZE = (0.099, 0.042)
 
 
+
+def sole_corners(contacts, kin: KinematicsState) -> np.ndarray:
+    """World positions of the sole corners of the contacts that have them at ``kin``, (k, 3)."""
+    out = []
+    for c in contacts:
+        if hasattr(c, "corners"):
+            sole = kin.data.oMi[c.joint_id] * c.joint_to_sole
+            out.append(c.corners @ sole.rotation.T + sole.translation)
+    return np.concatenate(out) if out else np.zeros((0, 3))
+
 class FootContact(Contact):
     r"""A foot fixed to the ground: 6D equality on the sole frame, 4 corner forces.
 
