@@ -108,10 +108,15 @@ def test_batched_log_time_is_the_clock_at_reception(ros_context, peer_context, t
         # the recorder's own /clock subscription and its TimeSource's
         assert spin_until(executor, lambda: js_pub.get_subscription_count() >= 1
                           and clock_pub.get_subscription_count() >= 2, timeout=20.0)
-        clock_pub.publish(Clock(clock=rclpy.time.Time(nanoseconds=SIM_T0 - STEP).to_msg()))
-        time.sleep(0.2)
-        batches = iter([False, True])
-        spin_in_batches(executor, lambda: next(batches), 0.001)
+        # the clock before the batch, again until seen: the first may go out before the
+        # recorder's reader has matched the writer (as in the test above; it was lost once in CI)
+        for _ in range(20):
+            clock_pub.publish(Clock(clock=rclpy.time.Time(nanoseconds=SIM_T0 - STEP).to_msg()))
+            time.sleep(0.2)
+            batches = iter([False, True])
+            spin_in_batches(executor, lambda b=batches: next(b), 0.001)
+            if recorder.clock_history.at(time.time_ns()) == SIM_T0 - STEP:
+                break
         assert recorder.clock_history.at(time.time_ns()) == SIM_T0 - STEP
         # The next batch starts with a state: its subscription runs first.
         for k in range(N):
