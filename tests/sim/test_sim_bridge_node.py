@@ -30,7 +30,9 @@ class Controller:
         self.node = rclpy.create_node("test_controller", context=ros_context)
         executor.add_node(self.node)
         self.pub = self.node.create_publisher(JointState, "joint_commands", 10)
-        self.node.create_subscription(JointState, "joint_states", self._on_state, 10)
+        # deep history: a test that checks which states arrived must not lose the oldest when
+        # its executor falls 10 states (50 ms) behind under load (state 0 after a reset was)
+        self.node.create_subscription(JointState, "joint_states", self._on_state, 1000)
         self.states, self.truth, self.imu, self.sent = [], [], [], 0
         self.node.create_subscription(JointState, "sim/ground_truth/joints", self.truth.append,
                                       10)
