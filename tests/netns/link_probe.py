@@ -23,6 +23,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from constraint_msgs.msg import ControllerStatus
@@ -31,19 +32,25 @@ from constraint_msgs.msg import ControllerStatus
 class Probe(Node):
     """Arrival times and the values the test judges by (see the module docstring)."""
 
-    def __init__(self):
+    def __init__(self, mode: str):
         super().__init__("link_probe")
-        self.states, self.commands, self.heights = {}, {}, []
+        self.states, self.commands, self.bases = {}, {}, []
         self.sim_diagnostics = {}
         self.status_count = 0
-        reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        # raw: only the header's stamp is read (4 + 8 bytes), so that the probe keeps up under
-        # load (deserialising every JointState in Python, it once matched 463 of 1000 pairs)
+        # Every callback only stores bytes (decoded after the run) and the histories hold the
+        # whole run, so that the probe keeps up under load: deserialising in the callbacks, it
+        # once matched 463 of 1000 pairs, and a reader that falls behind a depth-100 history
+        # loses the oldest samples.
+        reliable = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE)
+        if mode == "listen":
+            self.create_subscription(ControllerStatus, "/controller/status", self.on_status,
+                                     reliable, raw=True)
+            return
         self.create_subscription(JointState, "/joint_states", self.on_state, reliable, raw=True)
         self.create_subscription(JointState, "/joint_commands", self.on_command, reliable,
                                  raw=True)
-        self.create_subscription(ControllerStatus, "/controller/status", self.on_status, 100)
-        self.create_subscription(Odometry, "/sim/ground_truth/base", self.on_base, 100)
+        self.create_subscription(Odometry, "/sim/ground_truth/base", self.bases.append,
+                                 reliable, raw=True)
         self.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 10)
 
     @staticmethod
@@ -63,9 +70,6 @@ class Probe(Node):
     def on_status(self, msg):
         self.status_count += 1
 
-    def on_base(self, msg):
-        self.heights.append(msg.pose.pose.position.z)
-
     def on_diagnostics(self, msg):
         for status in msg.status:
             if status.name.startswith("sim_bridge"):
@@ -76,7 +80,7 @@ def main() -> int:
     mode, seconds = sys.argv[1], float(sys.argv[2])
     wanted = int(sys.argv[3]) if len(sys.argv) > 3 else 0
     rclpy.init()
-    probe = Probe()
+    probe = Probe(mode)
     deadline = time.monotonic() + seconds
     try:
         while time.monotonic() < deadline and (not wanted or len(probe.commands) < wanted):
@@ -90,7 +94,9 @@ def main() -> int:
                     probe.commands[k][1] - probe.commands[k][0])
                    for k in sorted(probe.commands) if k in probe.states]
         out = {"states": len(probe.states), "commands": len(probe.commands),
-               "status": probe.status_count, "latency_ns": latency, "heights": probe.heights,
+               "status": probe.status_count, "latency_ns": latency,
+               "heights": [deserialize_message(raw, Odometry).pose.pose.position.z
+                           for raw in probe.bases],
                "sim_diagnostics": probe.sim_diagnostics}
         print(json.dumps(out if mode == "closed_loop" else {"status": probe.status_count}))
     finally:
