@@ -10,7 +10,9 @@ one-way latency of the return leg. Also the ground-truth base height and the sim
 /diagnostics.
 ``listen``: how many /controller/status messages (constraint_talker's) arrived.
 
-Run: ``python link_probe.py closed_loop|listen SECONDS [MIN_COMMANDS]``.
+Run: ``python link_probe.py closed_loop|listen SECONDS [MIN_PAIRS]``: ``closed_loop`` listens until
+MIN_PAIRS states and their commands were seen (the probe may match the simulator's or the
+controller's writer seconds after the loop started, so the first ones can be missed).
 """
 
 import json
@@ -37,6 +39,7 @@ class Probe(Node):
         self.states, self.commands, self.bases = {}, {}, []
         self.sim_diagnostics = {}
         self.status_count = 0
+        self.pairs = 0  # stamps seen both as a state and as its command
         # Every callback only stores bytes (decoded after the run) and the histories hold the
         # whole run, so that the probe keeps up under load: deserialising in the callbacks, it
         # once matched 463 of 1000 pairs, and a reader that falls behind a depth-100 history
@@ -61,11 +64,16 @@ class Probe(Node):
         return sec * 1_000_000_000 + nanosec
 
     def on_state(self, msg, info):
-        self.states.setdefault(self._key(msg), info["source_timestamp"])
+        key = self._key(msg)
+        if key not in self.states:
+            self.states[key] = info["source_timestamp"]
+            self.pairs += key in self.commands
 
     def on_command(self, msg, info):
-        self.commands.setdefault(self._key(msg),
-                                 (info["source_timestamp"], info["received_timestamp"]))
+        key = self._key(msg)
+        if key not in self.commands:
+            self.commands[key] = (info["source_timestamp"], info["received_timestamp"])
+            self.pairs += key in self.states
 
     def on_status(self, msg):
         self.status_count += 1
@@ -83,7 +91,7 @@ def main() -> int:
     probe = Probe(mode)
     deadline = time.monotonic() + seconds
     try:
-        while time.monotonic() < deadline and (not wanted or len(probe.commands) < wanted):
+        while time.monotonic() < deadline and (not wanted or probe.pairs < wanted):
             rclpy.spin_once(probe, timeout_sec=0.05)
         # the simulator's diagnostics after the run (1 Hz)
         settle = time.monotonic() + 1.5

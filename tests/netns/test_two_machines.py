@@ -79,8 +79,9 @@ def test_closed_loop_runs_across_the_link_and_stays_on_it(link):
     assert diag["missed_deadlines"] == "0" and diag["rejected_commands"] == "0"
     heights = np.array(out["heights"])
     assert heights.min() > heights[0] - 0.05 and abs(heights[-1] - heights[0]) < 5e-3
-    # every period's state and command were seen by the probe (its callbacks only store bytes;
-    # decoding in them, it matched 463 of 1000 pairs in CI while every period was answered)
+    # the probe listened until it saw PERIODS states and their commands (it may discover the
+    # simulator's or the controller's writer seconds late: it matched 463 of 1000 pairs in CI
+    # when it stopped at 1000 commands)
     assert len(lat) >= PERIODS and np.all(back > 0) and np.all(lat > back)
     # ... and on it only: nothing but lo and the veth in each namespace, the veth carried every
     # command and state, every socket of both nodes on that side's link address
