@@ -67,20 +67,26 @@ def cases(n_incompatible: int, duration: float) -> dict[str, dict]:
 
 
 class SolveTimes:
-    """Wall time of every RelaxingSolver.solve (failed ones too) and of every ProxQP solve."""
+    """Wall and CPU time of every RelaxingSolver.solve (failed ones too), every ProxQP solve.
+
+    The CPU time is this thread's (``time.thread_time``): what the solves cost, without the
+    time the process waited for a core; a wall figure far above it is preemption, not the
+    solver.
+    """
 
     def __init__(self):
-        self.cycles, self.solves, self.work = [], [], []
+        self.cycles, self.cpu, self.solves, self.work = [], [], [], []
         solve = relaxing_solver.RelaxingSolver.solve
         arrays = proxqp_solver.ProxQpSolver.solve_arrays
         times = self
 
         def timed_solve(self, problem):
-            t0, first = time.perf_counter(), len(times.solves)
+            t0, c0, first = time.perf_counter(), time.thread_time(), len(times.solves)
             try:
                 return solve(self, problem)
             finally:
                 times.cycles.append(time.perf_counter() - t0)
+                times.cpu.append(time.thread_time() - c0)
                 times.work.append(predicted(times.solves[first:]))
 
         def timed_arrays(self, H, g, A, b, C, l, u):
@@ -93,10 +99,10 @@ class SolveTimes:
         relaxing_solver.RelaxingSolver.solve = timed_solve
         proxqp_solver.ProxQpSolver.solve_arrays = timed_arrays
 
-    def take(self) -> tuple[np.ndarray, np.ndarray]:
-        """(wall time, predicted cost) of each cycle's solves since the last take [s]."""
-        out = np.asarray(self.cycles), np.asarray(self.work)
-        self.cycles, self.work = [], []
+    def take(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(wall time, CPU time, predicted cost) of each cycle's solves since the last take [s]."""
+        out = np.asarray(self.cycles), np.asarray(self.cpu), np.asarray(self.work)
+        self.cycles, self.cpu, self.work = [], [], []
         return out
 
 
@@ -145,6 +151,7 @@ def main() -> None:
                 "after, wall clock": {"wall_clock": "on"}}
     per = {(c, v): [] for c in runs for v in variants}
     work = {k: [] for k in per}
+    cpu = {k: [] for k in per}
     held = dict.fromkeys(per, 0)
     t0 = time.perf_counter()
     for _ in range(args.repeats):
@@ -153,8 +160,9 @@ def main() -> None:
                 scenario = parse_scenario({**raw, "controller": {
                     **raw["controller"], "qp": {**raw["controller"].get("qp", {}), **qp}}})
                 run = run_lockstep(scenario)
-                wall, model = times.take()
+                wall, used, model = times.take()
                 per[case, variant].append(wall)
+                cpu[case, variant].append(used)
                 work[case, variant].append(model)
                 held[case, variant] += run.qp_failures
     print(f"JVRC-1, lockstep, dt {DT * 1e3:g} ms, {args.duration:g} s a run, {args.repeats} "
@@ -181,6 +189,12 @@ def main() -> None:
         w = 1e3 * np.concatenate([np.concatenate(work[c, variant]) for c in runs])
         print(f"  {variant:<20} {np.percentile(w, 99):6.2f} / {w.max():6.2f} "
               f"({100 * w.max() / (1e3 * DT):.0f}%)")
+    print("the solves' CPU time per cycle (this thread's; wall minus this is waiting for a "
+          "core) [ms]: p99 / p100 (p100 / dt)")
+    for variant in variants:
+        c = 1e3 * np.concatenate([np.concatenate(cpu[k, variant]) for k in runs])
+        print(f"  {variant:<20} {np.percentile(c, 99):6.2f} / {c.max():6.2f} "
+              f"({100 * c.max() / (1e3 * DT):.0f}%)")
     fit, model = measured_costs(times.solves), SolveCosts()
     print("cost model per element of (n_eq + n_in) x n [ns]: "
           + ", ".join(f"{k} {1e9 * getattr(model, k):.1f} (median on this run "
