@@ -131,10 +131,10 @@ def measured_costs(solves) -> SolveCosts:
     return SolveCosts(float(init), float(setup), float(iteration))
 
 
-def row(name: str, t: np.ndarray, held: int) -> str:
+def row(name: str, t: np.ndarray, c: np.ndarray, held: int) -> str:
     ms = 1e3 * np.percentile(t, [50, 99, 100])
     return (f"{name:<44}{len(t):>7}{ms[0]:>8.2f}{ms[1]:>8.2f}{ms[2]:>9.2f}"
-            f"{100 * ms[2] / (1e3 * DT):>9.0f}%{held:>6}")
+            f"{100 * ms[2] / (1e3 * DT):>9.0f}%{1e3 * c.max():>10.2f}{held:>6}")
 
 
 def main() -> None:
@@ -169,18 +169,20 @@ def main() -> None:
           f"repeat(s); wall {time.perf_counter() - t0:.0f} s; load "
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
     print(f"{'solve time per cycle [ms]':<44}{'cycles':>7}{'p50':>8}{'p99':>8}{'p100':>9}"
-          f"{'p100/dt':>10}{'held':>6}")
+          f"{'p100/dt':>10}{'CPU p100':>10}{'held':>6}")
     worst = {}
     for variant in variants:
         for case in runs:
-            t = np.concatenate(per[case, variant])
-            print(row(f"{variant}: {case}", t, held[case, variant]))
+            t, c = np.concatenate(per[case, variant]), np.concatenate(cpu[case, variant])
+            print(row(f"{variant}: {case}", t, c, held[case, variant]))
         every = np.concatenate([np.concatenate(per[c, variant]) for c in runs])
+        every_cpu = np.concatenate([np.concatenate(cpu[c, variant]) for c in runs])
         worst[variant] = every.max()
         # where the worst cycles fall: the first ones of a run (cold solvers) or later
         late = np.concatenate([t[10:] for c in runs for t in per[c, variant]])
-        print(row(f"{variant}: all, past each run's first 10 cycles", late, 0))
-        print(row(f"{variant}: all", every, sum(held[c, variant] for c in runs)))
+        late_cpu = np.concatenate([t[10:] for c in runs for t in cpu[c, variant]])
+        print(row(f"{variant}: all, past each run's first 10 cycles", late, late_cpu, 0))
+        print(row(f"{variant}: all", every, every_cpu, sum(held[c, variant] for c in runs)))
     for variant in list(variants)[1:]:
         print(f"p100 {variant} / before: {worst[variant] / worst['before']:.3f}")
     print("the solver's work per cycle, by the cost model (load-independent) [ms]: p99 / p100 "
