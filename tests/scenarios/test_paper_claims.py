@@ -123,14 +123,13 @@ def test_ivb_com_polygon_and_shoulder_limits_together(tmp_path_factory):
     for r in hit:
         assert r.max_violation <= 0.01
         assert r.velocity_at_bound is not None and r.velocity_at_bound < 0.01
-    # CoM: the paper reports <= 2 mm brief overshoots on HRP-4; here the left-arm swing with
-    # ankle compliance gives about 11 mm (issue 11 item 5). Measured: the controller's own
-    # estimate dips 7.7 mm out (the other 3.2 mm is the unmodelled ankle flex in the base
-    # estimate); the row's gains, latched at rest (rate_min 2), cannot stop the push the
-    # swing gives the resting CoM. Re-latching outrun gains within a budget of 1 m/s^2 gave
-    # 4.2 mm (the controller then believed h = +4.5 mm at the true minimum), but 0, 1 or 332 QP
-    # failures across variants, and uncapped it falls: not shipped. Bound it.
-    assert max(r.max_violation for r in com) < 0.015
+    # CoM: the paper reports <= 2 mm brief overshoots on HRP-4 (issue 11 item 5). Measured from
+    # ground truth: 1.4 mm. It was 10.9 mm while the right hand's unreachable target pulled at
+    # kp |e| without limit (the same run with right_hand max_error 10 m: 10.9 mm): the swing's
+    # push on the resting CoM grew with the target's distance. The default task-error
+    # saturation (reach / 16, 4.8 cm on JVRC-1) bounds that pull; the rest (ankle flex the base
+    # estimate does not see) stays within the paper's figure.
+    assert max(r.max_violation for r in com) <= 0.002
 
 
 def test_a_bound_moving_into_the_state_is_followed_within_1mm(tmp_path_factory):
