@@ -103,7 +103,10 @@ def test_bound_change_by_topic_takes_effect(ros_context, executor):
 
 
 def test_killed_and_restarted_controller_does_not_drop_the_robot(ros_context, executor):
-    loop = ClosedLoop(ros_context, executor, sim_params={"lockstep": {"timeout": 0.01}})
+    # The simulator waits up to 50 ms for each answer, then holds. With 10 ms, one executor
+    # running both nodes under a load of 5+ missed nearly every deadline of the new controller
+    # too (379 of 390): the robot, commanded late every cycle, slid 3.7 mm; not what this tests.
+    loop = ClosedLoop(ros_context, executor, sim_params={"lockstep": {"timeout": 0.05}})
     assert loop.run_for(1.0)
     z0, feet0 = loop.truth.q()[2], feet_xy(loop.truth)
     loop.kill_controller()
