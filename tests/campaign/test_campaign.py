@@ -27,6 +27,7 @@ from controller_pkg.campaign import (
     score_run,
 )
 from controller_pkg.campaign.claims_table import ADAPTIVE, claims_text
+from controller_pkg.campaign.generate import posture_distance
 from controller_pkg.campaign.run_score import RunScore, base_motion
 from controller_pkg.ros.scenario_runner import run_in_process
 from controller_pkg.scenario import load_scenario, parse_scenario
@@ -164,6 +165,20 @@ def test_incompatible_sets_are_relaxed_and_reported_without_a_fall(campaign):
               f"violation {s.violation_m}")
     assert runs and all(s.relaxed_cycles > 0 and s.qp_failures == 0 and not s.fell
                         for s in runs)
+
+
+def test_collision_posture_targets_cross_delta_min():
+    # every drawn drive's target posture lies 1-3 cm inside delta_min (the unconstrained motion
+    # reaches the bound); the class drew delta_min independently before, and 2 of the 4 drives
+    # of the seed-0 campaign stopped 1.6-2.5 cm short of it, the row never tested
+    drawn = [g for g in generate(40, 0, 4.0) if g.scenario_class == "collision_posture"]
+    assert len(drawn) >= 4
+    for g in drawn:
+        cfg = g.raw["controller"]["constraints"]["collision"]
+        start = dict(zip(*g.raw["sim"]["initial_posture"].values(), strict=True))
+        target = dict(start, **g.raw["timeline"][0]["posture"])
+        depth = cfg["delta_min"][0] - posture_distance(tuple(cfg["pairs"][0]), target)
+        assert 0.01 - 1e-4 <= depth <= 0.03 + 1e-4, (g.name, depth)
 
 
 def _score(formulation, scenario="s", hf=1.0, fell=False, compatible=True):

@@ -9,8 +9,10 @@ test marked ``selected``, and ``analysis.constraints`` naming it.
 
 Classes (JVRC-1, half-sitting; world points from the half-sitting robot, feet on z = 0):
 
-- ``collision_posture``: a torso-elbow distance (IV-A) under shoulder roll/yaw targets drawn so
-  that the elbow would go 0-3 cm inside delta_min;
+- ``collision_posture``: a torso-elbow distance (IV-A) under shoulder roll/yaw targets, with
+  delta_min drawn 1-3 cm above the pair's distance at the target posture (computed at generation,
+  :func:`posture_distance`): the unconstrained motion crosses delta_min, so every run of the
+  class drives the pair into its bound;
 - ``collision_frame``: a hand driven by a frame-position target into another collision body
   (torso, pelvis, head, the other arm's elbow, a thigh), distance constraint on that pair;
 - ``joint_limit_fast``: arm joints driven beyond a (tightened) joint bound by a stiff posture
@@ -35,6 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from controller_pkg.analysis.metrics import json_ready
+from controller_pkg.collision.collision_bodies import collision_bodies
 from controller_pkg.contacts.foot_contact import JVRC1_SOLE_CENTER
 from controller_pkg.errors import ConfigurationError
 from controller_pkg.robot_model import RobotModel
@@ -155,12 +158,26 @@ def _elbow_drive(rng, side: str) -> tuple[dict, dict]:
     return start, target
 
 
+def posture_distance(pair: tuple[str, str], posture: dict) -> float:
+    """Distance [m] between two collision bodies at half-sitting with ``posture`` overriding it.
+
+    The base does not matter (both bodies of a self-collision pair move with it); the rest of
+    the robot is where the posture task holds it, at its initial posture.
+    """
+    robot, _ = _half_sitting_model()
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, robot.configuration(dict(HALF_SITTING, **posture)))
+    return collision_bodies(robot).pair(*pair).distance(data).distance
+
+
 def collision_posture(rng, name: str, duration: float) -> tuple[dict, bool]:
     """Torso-elbow distance under shoulder targets (module docstring)."""
     side = str(rng.choice(["R", "L"]))
     start, target = _elbow_drive(rng, side)
-    cfg = {"type": "distance", "pairs": [["WAIST_R_S", f"{side}_ELBOW_P_S"]],
-           "delta_min": [float(rng.uniform(0.04, 0.07))]}
+    pair = ("WAIST_R_S", f"{side}_ELBOW_P_S")
+    # the target posture lies 1-3 cm inside delta_min: the drive reaches the bound
+    delta_min = posture_distance(pair, dict(start, **target)) + float(rng.uniform(0.01, 0.03))
+    cfg = {"type": "distance", "pairs": [list(pair)], "delta_min": [round(delta_min, 4)]}
     timeline = [{"t": 0.05 * duration, "posture": target}]
     kp = float(rng.uniform(20.0, 40.0))
     return _base(name, f"{side} elbow driven into the torso by posture targets (kp {kp:.0f})",
