@@ -168,9 +168,9 @@ def test_incompatible_sets_are_relaxed_and_reported_without_a_fall(campaign):
 
 
 def test_collision_posture_targets_cross_delta_min():
-    # every drawn drive's target posture lies 1-3 cm inside delta_min (the unconstrained motion
-    # reaches the bound); the class drew delta_min independently before, and 2 of the 4 drives
-    # of the seed-0 campaign stopped 1.6-2.5 cm short of it, the row never tested
+    # every drawn drive's target posture lies 3-5 cm inside delta_min (the unconstrained motion,
+    # 1.3-2.2 cm short of the target, reaches the bound); the class drew delta_min apart from
+    # the target before, and 2 of the 4 drives of the seed-0 campaign rested 3-6 mm above it
     drawn = [g for g in generate(40, 0, 4.0) if g.scenario_class == "collision_posture"]
     assert len(drawn) >= 4
     for g in drawn:
@@ -178,7 +178,7 @@ def test_collision_posture_targets_cross_delta_min():
         start = dict(zip(*g.raw["sim"]["initial_posture"].values(), strict=True))
         target = dict(start, **g.raw["timeline"][0]["posture"])
         depth = cfg["delta_min"][0] - posture_distance(tuple(cfg["pairs"][0]), target)
-        assert 0.01 - 1e-4 <= depth <= 0.03 + 1e-4, (g.name, depth)
+        assert 0.03 - 1e-4 <= depth <= 0.05 + 1e-4, (g.name, depth)
 
 
 def _score(formulation, scenario="s", hf=1.0, fell=False, compatible=True):

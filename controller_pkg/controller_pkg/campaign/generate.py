@@ -10,9 +10,11 @@ test marked ``selected``, and ``analysis.constraints`` naming it.
 Classes (JVRC-1, half-sitting; world points from the half-sitting robot, feet on z = 0):
 
 - ``collision_posture``: a torso-elbow distance (IV-A) under shoulder roll/yaw targets, with
-  delta_min drawn 1-3 cm above the pair's distance at the target posture (computed at generation,
-  :func:`posture_distance`): the unconstrained motion crosses delta_min, so every run of the
-  class drives the pair into its bound;
+  delta_min drawn 3-5 cm above the pair's distance at the target posture (computed at generation,
+  :func:`posture_distance`); in closed loop the arm rests 1.3-2.2 cm short of its target posture
+  (the shoulder roll sags about 0.03 rad under the arm's weight), so the unconstrained motion
+  crosses delta_min by 1-4 cm (seed 0: 1.6-2.7 cm): every run of the class drives the pair
+  into its bound;
 - ``collision_frame``: a hand driven by a frame-position target into another collision body
   (torso, pelvis, head, the other arm's elbow, a thigh), distance constraint on that pair;
 - ``joint_limit_fast``: arm joints driven beyond a (tightened) joint bound by a stiff posture
@@ -175,8 +177,8 @@ def collision_posture(rng, name: str, duration: float) -> tuple[dict, bool]:
     side = str(rng.choice(["R", "L"]))
     start, target = _elbow_drive(rng, side)
     pair = ("WAIST_R_S", f"{side}_ELBOW_P_S")
-    # the target posture lies 1-3 cm inside delta_min: the drive reaches the bound
-    delta_min = posture_distance(pair, dict(start, **target)) + float(rng.uniform(0.01, 0.03))
+    # the target posture lies 3-5 cm inside delta_min: the drive reaches the bound (docstring)
+    delta_min = posture_distance(pair, dict(start, **target)) + float(rng.uniform(0.03, 0.05))
     cfg = {"type": "distance", "pairs": [list(pair)], "delta_min": [round(delta_min, 4)]}
     timeline = [{"t": 0.05 * duration, "posture": target}]
     kp = float(rng.uniform(20.0, 40.0))
