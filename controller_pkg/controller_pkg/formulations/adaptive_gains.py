@@ -147,6 +147,20 @@ class AdaptiveGains(Formulation):
     the ramp stops, hd0 = +r and the gains relax back to rate_min's. A bound that steps past
     the state (h0 < 0) gets the violated-start gains (Fig. 6).
 
+    **Caught up with a moving bound.** The gains re-latched at a bound event that moves the
+    bound into the state (hd0 < 0) are those of that approach: their slope -hd0/h0 is what
+    brings the state to the bound's speed within h0 (stiff: the state must reach the bound's
+    rate within the lag the 1 mm target allows). Once the row's hd reaches 0 the state has
+    caught up and moves with the bound; the approach's stiffness is then only stiffness
+    against the measurement noise, so the row re-latches once, from that state (h, hd >= 0),
+    where eq. 27's viability condition holds for lambda_2 = -rate_min: the ODE solution from
+    it stays >= 0 with the gentlest gains (:func:`activation_gains`: r = rate_min), hd's
+    -delta-dot and the drift's -delta-ddot feeding the bound's motion forward. One re-latch
+    per bound event, so hd's noise about 0 does not re-latch again. Regular activations keep
+    eq. 27's gains while active, as in the paper: re-latching them gently once stopped at the
+    bound let a task pushing into it through (collision_frame runs: 1.4-1.8 mm violation
+    instead of 0.3, for 0-20 % less HF chattering).
+
     **Deceleration budget (compatibility at activation).** At eq. 27's gains the row asks for
     a deceleration hd0^2 / h0 at activation (decreasing after it, :func:`activation_gains`);
     a fast approach, or a re-latch near the bound while approaching (h0 ~ 0), asks for more
@@ -243,6 +257,7 @@ class AdaptiveGains(Formulation):
         self._active = np.zeros(m, dtype=bool)
         self._kp0, self._kv0 = np.zeros(m), np.zeros(m)
         self._h_on = np.full(m, self.h_d)  # height below which an active row stays active
+        self._approach = np.zeros(m, dtype=bool)  # re-latched by a bound moving into the state
         self._bound, self._bound_rate = None, None
 
     @property
@@ -270,10 +285,12 @@ class AdaptiveGains(Formulation):
             if self._active.any():
                 self._kp0[:], self._kv0[:] = 0.0, 0.0
                 self._h_on[:] = self.h_d
+                self._approach[:] = False
             self._active = inside
             return idle_rows(m)
         depth = np.maximum(self.h_d - h, 0.0)
         new = inside & (~self._active | moved)
+        new |= inside & self._approach & (hd >= 0.0)  # caught up (class docstring)
         if new.any():
             d = depth[new]
             self._kp0[new], self._kv0[new] = activation_gains(
@@ -281,11 +298,13 @@ class AdaptiveGains(Formulation):
                 np.broadcast_to(a_max, (m,))[new], (1.0 + self.phi_p * d, 1.0 + self.phi_v * d),
             )
             self._h_on[new] = np.maximum(h[new], self.h_d)
+            self._approach[new] = moved[new] & (hd[new] < 0.0)
         outside = ~inside
         if outside.any():
             self._kp0[outside] = 0.0
             self._kv0[outside] = 0.0
             self._h_on[outside] = self.h_d
+            self._approach[outside] = False
         self._active = inside
         kp = self._kp0 * (1.0 + self.phi_p * depth)
         kv = self._kv0 * (1.0 + self.phi_v * depth)
