@@ -137,6 +137,32 @@ def test_bound_events_relatch_the_gains():
     assert form.gains[1][0] == pytest.approx(2 * 5.0 / s)
 
 
+def test_a_state_caught_up_with_a_moving_bound_relatches_gently_once():
+    """Stiff gains while catching up with a bound moving in; rate_min's once hd >= 0."""
+    form = AdaptiveGains(0.04, xi=1.2, rate_min=5.0)
+    s = 1 + np.sqrt(1 - 1.2**-2)
+    stiff, gentle = 2 / DT / s, 2 * 5.0 / s
+    form.rows(moving(0.001, 0.0, 0.06, 0.0), DT)  # resting near the bound
+    form.rows(moving(0.0005, -0.1, 0.06, 0.1), DT)  # the bound starts moving in
+    assert form.gains[1][0] == pytest.approx(stiff)
+    form.rows(moving(0.0002, -0.03, 0.06 + 0.1 * DT, 0.1), DT)  # still catching up
+    assert form.gains[1][0] == pytest.approx(stiff)
+    # caught up: the state moves with the bound (hd = 0): the gentle gains, from that state
+    form.rows(moving(0.0001, 0.0, 0.06 + 0.2 * DT, 0.1), DT)
+    assert form.gains[1][0] == pytest.approx(gentle)
+    # hd's noise about 0 afterwards does not re-latch (neither back to stiff nor again)
+    for k, hd in enumerate((-0.01, 0.005, -0.02)):
+        form.rows(moving(0.0001, hd, 0.06 + (3 + k) * 0.1 * DT, 0.1), DT)
+        assert form.gains[1][0] == pytest.approx(gentle)
+    # a regular activation from an approach keeps eq. 27's gains when it stops (the paper's)
+    form = AdaptiveGains(0.04, xi=1.2, rate_min=5.0)
+    form.rows(rows(0.02, -0.4), DT)
+    latched = form.gains[1][0]
+    assert latched == pytest.approx(2 * 20.0 / s)
+    form.rows(rows(0.005, 0.0), DT)
+    assert form.gains[1][0] == pytest.approx(latched)
+
+
 def test_activation_gains_are_capped_at_the_sampling_limit():
     # fast approach, on the bound, just past it, deep past it and fast (violated branch)
     h0, hd0 = np.array([0.04, 1e-4, -1e-5, -0.1]), np.array([-100.0, -0.1, -0.1, -10.0])
