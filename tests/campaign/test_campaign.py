@@ -199,6 +199,27 @@ def test_claims_judge_the_figures():
     assert not next(c for c in claim_checks(scores) if "falls" in c.text).holds
 
 
+def test_tracking_counts_ramps_moving_the_bound_into_the_state():
+    from types import SimpleNamespace
+
+    from controller_pkg.campaign.run_score import _ramp_lag
+
+    # two lower-bound rows (h = value - bound) 1 mm behind their bounds during a ramp
+    t = np.linspace(0.0, 1.0, 201)
+    trace = SimpleNamespace(name="c", t=t, n_rows=2, sign=np.array([1.0, 1.0]),
+                            h=np.full((t.size, 2), -1e-3), bound=np.zeros((t.size, 2)))
+
+    def event(row, value):
+        return SimpleNamespace(kind="bound", constraint="c", rate=0.1, t=0.2, row=row,
+                               value=value)
+    into, away = event(0, 0.02), event(1, -0.02)  # raised: into the state; lowered: away
+    assert _ramp_lag(trace, SimpleNamespace(timeline=[into]), 0.0) == pytest.approx(1e-3)
+    assert _ramp_lag(trace, SimpleNamespace(timeline=[away]), 0.0) is None
+    assert _ramp_lag(trace, SimpleNamespace(timeline=[into, away]), 0.0) == pytest.approx(1e-3)
+    trace.sign[0] = -1.0  # an upper bound raised moves away from the state
+    assert _ramp_lag(trace, SimpleNamespace(timeline=[into]), 0.0) is None
+
+
 def test_base_motion_is_drop_and_tilt():
     class Truth:
         q = np.zeros((3, 7))

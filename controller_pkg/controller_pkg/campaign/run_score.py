@@ -14,9 +14,12 @@ Over the scenario's duration (state 0 to state 0 + duration, what :func:`run_loc
 - **HF chattering**: the largest ``rms_hdd_hf`` over the analysed rows (RMS of the true hdd
   minus its zero-phase 3 Hz low-pass, while active, :mod:`controller_pkg.analysis.metrics`),
   in the unit of the analysed constraint per s^2; None when no row was active;
-- **tracking error** of a moving bound: for each bound ramp (a bound event with a rate), the
-  largest ``max(0, -h)`` of the ramp's rows from the ramp's start to 0.3 s after its end:
-  how far the state lags behind a bound moving into it (None without a ramp).
+- **tracking error** of a moving bound: for each bound ramp (a bound event with a rate) that
+  moves the bound into the state (h = s (value - bound) decreases with it: s (value_end -
+  bound_start) > 0), the largest ``max(0, -h)`` of the ramp's rows from the ramp's start to
+  0.3 s after its end: how far the state lags behind a bound moving into it (None without
+  such a ramp). A ramp moving a bound away from the state cannot leave it behind; a state
+  that follows such a bound and overshoots it when it stops is scored as a violation.
 """
 
 from dataclasses import dataclass
@@ -108,7 +111,10 @@ def _ramp_lag(trace: ConstraintTrace, scenario, t0: float) -> float | None:
             continue
         t_start = t0 + e.t
         i = min(int(np.searchsorted(trace.t, t_start)), trace.t.size - 1)
-        rows = range(trace.n_rows) if e.row < 0 else [e.row]
+        rows = [r for r in (range(trace.n_rows) if e.row < 0 else [e.row])
+                if trace.sign[r] * (e.value - trace.bound[i, r]) > 0.0]  # moving in
+        if not rows:
+            continue
         span = max(abs(e.value - trace.bound[i, r]) for r in rows) / e.rate
         window = (trace.t >= t_start) & (trace.t <= t_start + span + TRACKING_SETTLE)
         if not window.any():
