@@ -156,7 +156,13 @@ class AdaptiveGains(Formulation):
     where eq. 27's viability condition holds for lambda_2 = -rate_min: the ODE solution from
     it stays >= 0 with the gentlest gains (:func:`activation_gains`: r = rate_min), hd's
     -delta-dot and the drift's -delta-ddot feeding the bound's motion forward. One re-latch
-    per bound event, so hd's noise about 0 does not re-latch again. Regular activations keep
+    per bound event, so hd's noise about 0 does not re-latch again. hd is the row's estimate:
+    on CoM rows (the estimate moves by 0.02-0.03 m/s from cycle to cycle, as much as the
+    edges' rates) the first sample with hd >= 0 comes a few cycles after the event, and the
+    gentle gains then follow the edge with less noise amplification than the stiff ones did
+    (seed 0's shrinking polygons: largest lag 1.23, 0.99, 1.12 mm before, 0.10, 0.75, 0.00
+    after; joints resting on a bound moved at 0.16-0.27 rad/s: HF chattering 0.65, 2.31, 1.94
+    rad/s^2 before, 0.52, 1.77, 1.53 after, lag <= 0.29 mrad both). Regular activations keep
     eq. 27's gains while active, as in the paper: re-latching them gently once stopped at the
     bound let a task pushing into it through (collision_frame runs: 1.4-1.8 mm violation
     instead of 0.3, for 0-20 % less HF chattering).
