@@ -12,8 +12,8 @@ Classes (JVRC-1, half-sitting; world points from the half-sitting robot, feet on
 - ``collision_posture``: a torso-elbow distance (IV-A) under shoulder roll/yaw targets, with
   delta_min drawn 3-5 cm above the pair's distance at the target posture (computed at generation,
   :func:`posture_distance`); in closed loop the arm rests 1.3-2.2 cm short of its target posture
-  (the shoulder roll sags about 0.03 rad under the arm's weight), so the unconstrained motion
-  crosses delta_min by 1-4 cm (seed 0: 1.6-2.7 cm): every run of the class drives the pair
+  (the shoulder roll stops short of its target: by 0.034 rad in _000), so the unconstrained motion
+  crosses delta_min by 1-4 cm (seed 0: 1.4-2.7 cm): every run of the class drives the pair
   into its bound;
 - ``collision_frame``: a hand driven by a frame-position target into another collision body
   (torso, pelvis, head, the other arm's elbow, a thigh), distance constraint on that pair;
