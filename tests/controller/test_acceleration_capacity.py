@@ -111,6 +111,8 @@ def test_row_figures_combine_the_joints_in_the_inscribed_ellipsoid(standing):
     a = bounds.achievable_deceleration(rows, capacity)
     i, k = 6 + robot.joint_index("R_SHOULDER_P"), 6 + robot.joint_index("R_ELBOW_P")
     np.testing.assert_allclose(a, capacity.joint[[i, k, i, k]])
+    # the joint rows' shortcut gives the general figure bit for bit (J selects one joint)
+    np.testing.assert_array_equal(a, capacity.along(rows.J))
     J = np.zeros((1, robot.nv))
     J[0, [i, k]] = 0.3, -0.2
     both = capacity.along(J)[0]

@@ -212,3 +212,61 @@ def test_cost_is_the_tasks_least_squares_plus_regularization(robot, elim, w_tau)
     qp = [0.5 * x @ p.H @ x + p.g @ x for x in (x1, x2)]
     ref = [reference(x) for x in (x1, x2)]
     assert qp[0] - qp[1] == pytest.approx(ref[0] - ref[1], rel=1e-9)
+
+
+class ReturnedJacobian(ConstraintGeometry):
+    """Test-only geometry returning the array ``J`` it holds (the test changes it)."""
+
+    geometry_name = "test_returned_jacobian"
+
+    def __init__(self, name, J):
+        super().__init__(name, Bound([0.0], name))
+        self.J = J
+
+    def evaluate(self, robot, kin, t):
+        one = np.ones(1)
+        return ConstraintRows(ConstraintKind.POSITION, one, one, self.J, np.zeros(1), one,
+                              np.zeros(1), np.zeros(1), (self.name,))
+
+
+@pytest.mark.parametrize("change", ["in_place", "new_read_only", "read_only_view"])
+def test_builder_rewrites_a_jacobian_that_changed(robot, change):
+    """Only a read-only array that owns its data and comes back as itself is written once:
+    a writable array changed in place, another read-only array and a read-only view of a
+    changing buffer are written again."""
+    J = np.zeros((1, robot.nv))
+    J[0, 10] = 1.0
+    buffer = J.copy()
+    if change == "read_only_view":
+        J = buffer[:1]
+    if change != "in_place":
+        J.flags.writeable = False
+    geometry = ReturnedJacobian("returned", J)
+    builder = make_builder(robot, [ConstraintPair(geometry, FixedLower(0.0))])
+    kin = standing(robot)
+    rows = builder.layout.rows("returned")
+    np.testing.assert_array_equal(builder.build(kin, 0.0).C[rows, :robot.nv], J)
+    if change == "in_place":
+        J[0, 10] = 2.0
+    elif change == "new_read_only":
+        geometry.J = 2.0 * J
+        geometry.J.flags.writeable = False
+    else:
+        buffer[0, 10] = 2.0
+    C = builder.build(kin, 0.005).C
+    assert C[rows, 10][0] == 2.0
+    np.testing.assert_array_equal(C[rows, :robot.nv], geometry.J)
+
+
+def test_builder_writes_a_constant_jacobian_once(robot):
+    """A read-only Jacobian that owns its data is taken as constant: the same C, built again."""
+    J = np.zeros((1, robot.nv))
+    J[0, 10] = 1.0
+    J.flags.writeable = False
+    builder = make_builder(robot, [ConstraintPair(ReturnedJacobian("returned", J),
+                                                  FixedLower(0.0))])
+    kin = standing(robot)
+    first = builder.build(kin, 0.0).C.copy()
+    np.testing.assert_array_equal(builder.build(kin, 0.005).C, first)
+    rows = builder.layout.rows("returned")
+    np.testing.assert_array_equal(first[rows, :robot.nv], J)

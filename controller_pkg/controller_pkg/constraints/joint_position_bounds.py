@@ -4,6 +4,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from controller_pkg.constraints.acceleration_capacity import AccelerationCapacity
 from controller_pkg.constraints.bound import Bound
 from controller_pkg.constraints.constraint import (
     ConstraintGeometry,
@@ -99,6 +100,12 @@ class JointPositionBounds(ConstraintGeometry):
             q_max=get_vector(cfg, "q_max", name, n, default=None),
             margin=get_vector(cfg, "margin", name, n, default=0.0),
         )
+
+    def achievable_deceleration(self, rows: ConstraintRows,
+                                capacity: AccelerationCapacity) -> np.ndarray:
+        """Each row's joint figure: J selects one joint (+-1), so ||J (.) a||_2 is a_j itself."""
+        del rows
+        return capacity.joint[self._iv]
 
     def evaluate(self, robot: RobotModel, kin: KinematicsState, t: float) -> ConstraintRows:
         """Rows at ``kin`` and time ``t`` in [s]; shapes (2n,) and J (2n, nv)."""

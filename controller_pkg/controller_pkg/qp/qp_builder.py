@@ -161,6 +161,25 @@ class QpBuilder:
             f0 += c.n_forces
         self._tau_rows = tau
         self._n_contact_blocks = len(self.contacts)
+        self._v_columns = slice(0, nv)
+        for _, i0, i1 in self.layout.in_blocks[:self._n_contact_blocks]:
+            self._l[i0:i1] = 0.0  # friction rows: F f >= 0
+        # per block of C, the read-only array last written there: a contact's friction rows
+        # or a geometry's Jacobian that come back as the same read-only array every cycle
+        # (joint bounds, friction pyramids) are constant and written once
+        self._constant = dict.fromkeys(start for _, start, _ in self.layout.in_blocks)
+
+    def _write_block(self, i0: int, i1: int, columns: slice, value: np.ndarray) -> None:
+        """``C[i0:i1, columns] = value``, unless ``value`` is the read-only array written last.
+
+        A read-only array that owns its data cannot change: it is what a geometry or a contact
+        returns for rows that do not depend on the state.
+        """
+        if value is self._constant[i0]:
+            return
+        self._C[i0:i1, columns] = value
+        self._constant[i0] = None if value.flags.writeable or value.base is not None \
+            else value
 
     def reset(self, kin: KinematicsState) -> None:
         """Restart: tasks take their hold targets, formulations forget their state."""
@@ -200,8 +219,7 @@ class QpBuilder:
             A[r0:r1, :nv] = rows.J
             b[r0:r1] = rows.rhs
             Jf[cf.start - fs.start:cf.stop - fs.start] = rows.force_jacobian
-            C[i0:i1, cf] = rows.friction
-            l[i0:i1] = 0.0
+            self._write_block(i0, i1, cf, rows.friction)
         # equation of motion (1)
         T0 = self._T0
         if self.eliminate_torque:
@@ -238,7 +256,7 @@ class QpBuilder:
             if p.formulation.reads_achievable_deceleration:
                 rows = rows.with_a_max(p.geometry.achievable_deceleration(rows, capacity))
             frows = p.formulation.rows(rows, self.dt)
-            C[i0:i1, :nv] = rows.J
+            self._write_block(i0, i1, self._v_columns, rows.J)
             np.maximum(frows.lower, -QP_INFINITY, out=l[i0:i1])
             evaluated.append((rows, frows))
         return QpProblem(H, g, A, b, C, l, u, self._T, T0, lay, tuple(evaluated))
