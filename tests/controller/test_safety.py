@@ -115,3 +115,37 @@ def test_stamp_monitor_repeats_restarts_and_rejects_stray_future_stamps():
     far = [10**6 * ms + k * 5 * ms for k in range(3)]
     assert [mon.classify(t) for t in far] == [V.REJECT, V.REJECT, V.RESTART]
     assert mon.last == far[-1]
+
+
+def test_gate_after_a_fault_tests_the_joint_by_speed_then_by_prediction_again():
+    """Just after a fault the joint's velocity is unknown (speed test only), one sample later
+    it is known again; the gate keeps its own copy of the samples."""
+    gate = JointMeasurementGate(np.full(3, 10.0), max_consecutive=2)
+    for k in range(50):
+        q, qdd = smooth(k * DT)
+        gate.check(k * DT, q, qdd)
+    offset = np.array([0.04, 0.0, 0.0])  # within the speed limit, off the prediction
+    for k in (50, 51):
+        q, qdd = smooth(k * DT)
+        out = gate.check(k * DT, q + offset, qdd)
+    assert out.fault[0] and gate.fault_count == 1
+    # a further 0.03 rad: passes the speed test (0.075 rad a period), unknown velocity
+    q, qdd = smooth(52 * DT)
+    sample = q + offset + [0.03, 0.0, 0.0]
+    out = gate.check(52 * DT, sample, qdd)
+    assert not out.outliers.any()
+    sample[:] = 0.0  # the caller reuses its buffer: the gate's history is its own
+    # the velocity is known again (0.03 rad a period): stopping dead is 0.03 rad off it
+    q, qdd = smooth(53 * DT)
+    out = gate.check(53 * DT, q + offset + [0.03, 0.0, 0.0], qdd)
+    assert out.outliers[0] and not out.outliers[1:].any()
+
+
+def test_gate_holds_a_joint_without_velocity_where_it_was():
+    """The second sample has no velocity to predict from: a jump beyond the speed limit is
+    replaced by the first sample."""
+    gate = JointMeasurementGate(np.full(3, 10.0))
+    gate.check(0.0, np.zeros(3))
+    out = gate.check(DT, np.array([0.0, 0.5, 0.0]), np.zeros(3))
+    assert out.outliers.tolist() == [False, True, False]
+    np.testing.assert_array_equal(out.q, np.zeros(3))

@@ -67,6 +67,8 @@ class JointMeasurementGate:
         self._q = None
         self._qd = None
         self._run = None
+        self._dt = None  # the sample period the thresholds below are for
+        self._speed_step = self._jump = None
 
     def check(self, t: float, q: np.ndarray, qdd_command: np.ndarray | None = None
               ) -> GatedJoints:
@@ -78,21 +80,31 @@ class JointMeasurementGate:
             self._run = np.zeros(n, dtype=int)
             return GatedJoints(q, np.zeros(n, dtype=bool), np.zeros(n, dtype=bool))
         dt = t - self._t
-        outliers = np.abs(q - self._q) > self.speed_margin * self.v_max * dt + self.noise
-        # joints without a velocity yet (second sample, or just after a fault): speed test only
-        known = np.isfinite(self._qd)
-        pred = self._q + np.where(known, self._qd, 0.0) * dt
+        if dt != self._dt:  # the thresholds of this period (the same every cycle of a run)
+            self._dt = dt
+            self._speed_step = self.speed_margin * self.v_max * dt + self.noise
+            self._jump = 0.5 * self.a_max * dt * dt + self.noise
+        outliers = np.abs(q - self._q) > self._speed_step
+        # a joint without a velocity yet (NaN: second sample, or just after a fault) gets the
+        # speed test only: its prediction is NaN, which fails every comparison
+        pred = self._q + self._qd * dt
         if qdd_command is not None:
-            pred += np.where(known, 0.5 * dt * dt * qdd_command, 0.0)
-        outliers |= known & (np.abs(q - pred) > 0.5 * self.a_max * dt * dt + self.noise)
-        self._run = np.where(outliers, self._run + 1, 0)
-        fault = self._run >= self.max_consecutive
-        if fault.any():
-            outliers &= ~fault  # taken as measured from now on
-            self._run[fault] = 0
-            self.fault_count += 1
-        used = np.where(outliers, pred, q)
-        self.outlier_count += int(np.count_nonzero(outliers))
+            pred += 0.5 * dt * dt * qdd_command
+        outliers |= np.abs(q - pred) > self._jump
+        fault = np.zeros(n, dtype=bool)
+        if outliers.any():
+            self._run = np.where(outliers, self._run + 1, 0)
+            fault = self._run >= self.max_consecutive
+            if fault.any():
+                outliers &= ~fault  # taken as measured from now on
+                self._run[fault] = 0
+                self.fault_count += 1
+            # a joint without a velocity is predicted to stay where it was
+            used = np.where(outliers, np.where(np.isnan(self._qd), self._q, pred), q)
+            self.outlier_count += int(np.count_nonzero(outliers))
+        else:
+            self._run[:] = 0
+            used = q.copy()
         qd = (used - self._q) / dt
         qd[fault] = np.nan  # unknown again: the jump is not a velocity
         self._t, self._q, self._qd = t, used, qd
