@@ -39,6 +39,23 @@ def test_guard_output_obeys_limits_velocity_and_step_whatever_the_input():
     assert all(guard.counts[k] > 0 for k in kinds)
 
 
+
+def test_guard_counts_non_finite_samples_only():
+    """NaN or Inf in q* or qd* holds the previous command; finite values whose sum overflows
+    are clamped but not taken as non-finite."""
+    guard = CommandGuard(LIM.q_min, LIM.q_max, LIM.v_max, DT)
+    q0 = ROBOT.q_reference[7:].copy()
+    guard.reset(q0)
+    huge = np.full(q0.size, 1e308)
+    assert "non_finite" not in guard.apply(q0, huge, q0).activated
+    for bad in (np.nan, np.inf, -np.inf):
+        guard.reset(q0)
+        q = q0.copy()
+        q[3] = bad
+        out = guard.apply(q, np.zeros(q0.size), q0)
+        assert "non_finite" in out.activated and out.q[3] == q0[3] and out.qd[3] == 0.0
+    assert guard.counts["non_finite"] == 3
+
 def test_guard_ramps_back_onto_the_leash_one_step_per_cycle():
     guard = CommandGuard(LIM.q_min, LIM.q_max, LIM.v_max, DT, leash=0.1)
     q_meas = ROBOT.q_reference[7:].copy()
