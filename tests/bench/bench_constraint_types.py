@@ -166,6 +166,25 @@ def controller_config(robot: RobotModel, sc: Scene, case: Case) -> dict:
     }
 
 
+def follow_command(model: pin.Model, q: np.ndarray, v: np.ndarray, res, dt: float):
+    """The kinematic robot's next (q, v): the joints at the command sent, the base by vdot.
+
+    The joints follow the guarded command (q*, qd*) as stiff position servos do, not the QP's
+    accelerations: when the command guard clamps a command (speed, step, leash), a robot
+    moves as clamped. Integrating the QP's vdot instead moved the joints past their speed
+    limits, the encoder gate then replaced those samples by its predictions, the estimate
+    left the "robot", and the re-synchronisation after the gate's fault put the wrist 9 cm
+    past a box face (``cartesian_box/velocity_damper/active`` with an unsaturated hand
+    task: 251 of 400 steps failed, 0 when following the command). The floating base has no
+    actuator: it moves by the QP's base accelerations.
+    """
+    base = np.zeros(model.nv)
+    base[:6] = v[:6] * dt + 0.5 * res.vdot[:6] * dt * dt
+    q = pin.integrate(model, q, base)
+    q[7:] = res.command.q
+    v = np.concatenate([v[:6] + res.vdot[:6] * dt, res.command.qd])
+    return q, v
+
 class RecordingSolver:
     """Wraps a controller's solver: notes the problem's shape, keeps copies when asked."""
 
@@ -222,8 +241,7 @@ def closed_loop(robot: RobotModel, sc: Scene, case: Case, steps: int, inputs=Non
         rec["inputs"].append(sample)
         if inputs is None:
             rec["enforced"].append(sum(int(np.sum(c.active)) for c in res.constraints))
-            q = pin.integrate(model, q, v * DT + 0.5 * res.vdot * DT * DT)
-            v = v + res.vdot * DT
+            q, v = follow_command(model, q, v, res, DT)
         elif keep:
             rec["q"].append(res.state.q.copy())
             rec["v"].append(res.state.v.copy())
