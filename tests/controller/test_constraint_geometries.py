@@ -260,6 +260,22 @@ def test_bound_ramp_direction_and_validation():
         b.set(1.0, -1.0, t=0.0)
 
 
+
+def test_bound_values_handed_out_stay_what_they_were():
+    """A constant bound's value and rate are shared read-only arrays: a step (set at once)
+    or a ramp gives new ones, and what an earlier cycle was given keeps its numbers."""
+    b = Bound([1.0, 2.0])
+    before, rate_before = b.value(0.0), b.rate(0.0)
+    with pytest.raises(ValueError):
+        before[0] = 5.0
+    b.set(3.0, 0.0, t=1.0, row=1)
+    np.testing.assert_array_equal(before, [1.0, 2.0])
+    np.testing.assert_array_equal(b.value(1.0), [1.0, 3.0])
+    b.set(0.0, 0.5, t=1.0, row=0)
+    np.testing.assert_allclose(b.value(2.0), [0.5, 3.0])
+    np.testing.assert_array_equal(rate_before, [0.0, 0.0])
+    np.testing.assert_allclose(b.rate(2.0), [-0.5, 0.0])
+
 def test_joint_position_defaults_and_margin(robot):
     g = JointPositionBounds("jp", robot, ["L_KNEE"], margin=0.1)
     i = robot.joint_index("L_KNEE")

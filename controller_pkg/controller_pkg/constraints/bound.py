@@ -29,6 +29,10 @@ class Bound:
         self._rate = np.zeros_like(values)
         self._t0 = np.zeros_like(values)
         self._moving = False  # any ramp set: constant bounds skip the ramp arithmetic
+        # what value() and rate() return while nothing moves: read-only, so that every cycle
+        # can share them (a set() makes new ones; the rows of earlier cycles keep theirs)
+        self._held = self._read_only(self._target)
+        self._no_rate = self._read_only(self._rate)
         #: the geometry's check of a whole set of targets (None: any in ``limits``): returns
         #: what is wrong with them, or None
         self.check = None
@@ -67,11 +71,18 @@ class Bound:
         self._rate[rows] = rate
         self._t0[rows] = t
         self._moving = bool(np.any(self._rate > 0.0))
+        self._held = self._read_only(self._target)
+
+    @staticmethod
+    def _read_only(values: np.ndarray) -> np.ndarray:
+        out = values.copy()
+        out.flags.writeable = False
+        return out
 
     def value(self, t: float) -> np.ndarray:
-        """b(t), shape (m,)."""
+        """b(t), shape (m,) (read-only while the bound is constant)."""
         if not self._moving:
-            return self._target.copy()
+            return self._held
         step = self._rate == 0.0
         out = np.where(step, self._target, self._start)
         moving = ~step
@@ -82,10 +93,10 @@ class Bound:
         return out
 
     def rate(self, t: float) -> np.ndarray:
-        """bd(t), shape (m,): the ramp rate while moving, 0 otherwise."""
-        out = np.zeros(self.size)
+        """bd(t), shape (m,): the ramp rate while moving, 0 otherwise (read-only then)."""
         if not self._moving:
-            return out
+            return self._no_rate
+        out = np.zeros(self.size)
         moving = self._rate > 0.0
         if np.any(moving):
             delta = self._target[moving] - self._start[moving]
