@@ -77,6 +77,11 @@ def initial_state(robot: RobotModel) -> np.ndarray:
     return q
 
 
+#: an error saturation [m] no target of the matched problem reaches: PlaCo's tasks pull with
+#: the whole error, ours saturate at 4.8 cm by default
+UNSATURATED = 1e3
+
+
 def our_config(robot: RobotModel, hand_target, com_target) -> dict:
     """Our controller's config for the matched problem."""
     return {
@@ -93,10 +98,13 @@ def our_config(robot: RobotModel, hand_target, com_target) -> dict:
                         "default_joint_weight": POSTURE["default_weight"],
                         "target": robot.q_reference[7:].tolist()},
             "right_hand": {"type": "frame_position", "frame": HAND_FRAME, "kp": HAND["kp"],
-                           "weight": HAND["weight"], "target": list(map(float, hand_target))},
+                           "weight": HAND["weight"], "target": list(map(float, hand_target)),
+                           "max_error": UNSATURATED},
             "com": {"type": "com", "axes": [0, 1], "kp": COM["kp"], "weight": COM["weight"],
-                    "target": list(map(float, com_target))},
+                    "target": list(map(float, com_target)), "max_error": UNSATURATED},
         },
+        # PlaCo's side has neither the default balance rows nor the tasks' error saturation
+        "balance": {"enabled": False},
         "constraints": {
             "joint_limits": {"type": "joint_position", "joints": list(robot.joint_names),
                              "formulation": dict(JOINT_LIMIT_FORMULATION)},
