@@ -282,9 +282,7 @@ class KinematicInertialEstimator(StateEstimator):
             nu[3:] = omega * len(active)
         else:
             # the anchor is rigid on its joint, Ad(bTa) Ad(aTj) = Ad(bTj): nu = -Ad(bTj) V_j
-            for a, (R_bj, _, _, p_bj) in zip(active, base_anchor, strict=True):
-                vj = data.v[a.joint_id].vector
-                w = R_bj @ vj[3:]
-                nu[:3] -= R_bj @ vj[:3] + _cross(p_bj, w)
-                nu[3:] -= w
+            # (self._data has the base at the origin: bTj is its oMi[j]; one C++ action)
+            for a in active:
+                nu -= data.oMi[a.joint_id].act(data.v[a.joint_id]).vector
         return nu / len(active)
