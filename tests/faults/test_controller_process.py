@@ -112,7 +112,9 @@ def test_stopped_controller_is_held_for_and_resynchronises_without_a_jump(rig, e
     assert missed >= 50  # 100 periods without an answer (some may be answered late)
     assert answered_late >= 1  # the answers to the states queued during the stop
     assert int(ctl_diag["state_gaps"]) > gaps and int(ctl_diag["events.gap"]) >= 1
-    assert rig.truth.status[-1].cycle_count >= cycles + 200  # it runs again
+    # it runs again: a quarter of the 400 periods of those 2 s at least (it ran 199 once while
+    # another session's SCHED_FIFO runs held both cores; one that did not resume runs none)
+    assert rig.truth.status[-1].cycle_count >= cycles + 100
     assert any(m.mode == ControllerStatus.MODE_RESYNC for m in rig.truth.status[n_status:])
     # nothing the sim had to cut
     assert after["clamped.rate_limit"] == before["clamped.rate_limit"]
