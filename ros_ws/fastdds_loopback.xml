@@ -1,10 +1,14 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!-- Fast DDS default profile of the project: participants talk over shared memory between local
      processes (it never leaves the host) and UDPv4 on 127.0.0.1 only; no other interface,
-     discovery peers on loopback. Shared memory carries the data between the project's
-     processes: the lockstep closed loop with the recorder ran 1.83x and 1.95x real time against
-     1.73x and 1.81x over UDP alone (interleaved runs, same latency), and the recorder lost no
-     message under load where UDP dropped a few. Replace this file (through
+     discovery peers on loopback. No defaultUnicastLocatorList: a participant then announces the
+     shared-memory locators with its UDP ones and local peers send data over shared memory (an
+     explicit UDP list announced UDP alone: every message went out as UDP datagrams, once per
+     UDP transport, the profile's and the one rmw_fastrtps adds in LOCALHOST mode). Receive
+     sockets stay on 127.0.0.1 (interfaceWhiteList; tests/foundation/test_loopback_sockets.py).
+     Measured: publish() of a JointState to one subscriber in another process 50 us against 90
+     us median under load 5; 1.9x against 1.5x real time for the lockstep loop with the
+     recorder (medians of 4 interleaved runs, noisy). Replace this file (through
      FASTDDS_DEFAULT_PROFILES_FILE and FASTRTPS_DEFAULT_PROFILES_FILE, the name Fast DDS 2.14
      reads) on purpose to distribute nodes over several machines. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -34,9 +38,6 @@
           <transport_id>loopback_udpv4</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
-        <defaultUnicastLocatorList>
-          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
-        </defaultUnicastLocatorList>
         <builtin>
           <metatrafficUnicastLocatorList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
