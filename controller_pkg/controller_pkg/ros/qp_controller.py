@@ -47,6 +47,7 @@ from controller_pkg.params_file import unknown_key_message, unknown_keys
 from controller_pkg.robot_model import JVRC1_FINGER_JOINTS, RobotModel
 from controller_pkg.ros import conversions as conv
 from controller_pkg.ros.command_output import INTERFACES, make_output
+from controller_pkg.ros.constraint_states_serializer import ConstraintStatesSerializer
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.sensor_cdr import JointStateReader, JointStateSample, read_imu
 from controller_pkg.ros.startup import EXIT_CONFIGURATION, start_node_process
@@ -147,6 +148,7 @@ class QpControllerNode(Node):
         self.pub_cmd = self.create_publisher(self.output.msg_type, self.output.topic, 10)
         self.pub_constraints = self.create_publisher(
             ConstraintStateArray, "/controller/constraints", 10)
+        self.constraints_bytes = ConstraintStatesSerializer()
         self.pub_status = self.create_publisher(ControllerStatus, "/controller/status", 10)
         self.pub_base = self.create_publisher(Odometry, "/controller/estimated_base", 10)
         self.base_bytes = conv.EstimatedBase()
@@ -528,7 +530,8 @@ class QpControllerNode(Node):
         c = result.command
         self._answer(self.output.message(stamp, c.q, c.qd, c.tau))
         if self.options["publish_constraints"]:
-            self.pub_constraints.publish(conv.constraint_states(stamp, result.constraints))
+            self.pub_constraints.publish(self.constraints_bytes.serialize(stamp,
+                                                                          result.constraints))
         self.pub_base.publish(self.base_bytes.serialize(stamp, result.state.q, result.state.v))
         total = time.perf_counter() - t_start
         self._publish_visualization(stamp, result)

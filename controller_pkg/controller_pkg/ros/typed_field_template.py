@@ -1,0 +1,102 @@
+"""Messages serialized by patching numeric fields of any type, nested lists included.
+
+:class:`~controller_pkg.ros.float_field_template.FloatFieldTemplate` finds float64 fields by
+searching sentinel values; an array of constraint rows or a status message also has booleans and
+unsigned integers, where a sentinel is not unique. Here each field's bytes are located by
+difference: the template is serialized with the field set to two values that differ in every
+byte, and the run of bytes that changed is the field. rclpy serializes the template once per
+layout (strings, list lengths); each message then costs a few numpy stores, where rclpy's
+conversion of a ConstraintStateArray or a ControllerStatus costs 60-250 us a cycle.
+"""
+
+import struct
+from collections.abc import Sequence
+
+import numpy as np
+from rclpy.serialization import deserialize_message, serialize_message
+
+_ORIGIN = 4  # CDR alignment is relative to the end of the 4-byte encapsulation header
+_STAMP = struct.Struct("<iI")
+
+#: rosidl type -> (numpy dtype, two values that differ in every byte)
+_TYPES = {
+    "double": ("<f8", (struct.unpack("<d", b"\x11" * 8)[0], struct.unpack("<d", b"\x22" * 8)[0])),
+    "boolean": ("u1", (False, True)),
+    "uint8": ("u1", (0x11, 0x22)),
+    "octet": ("u1", (0x11, 0x22)),
+    "uint32": ("<u4", (0x1111_1111, 0x2222_2222)),
+    "uint64": ("<u8", (0x1111_1111_1111_1111, 0x2222_2222_2222_2222)),
+}
+
+
+def _parent(msg, path: str):
+    """The object holding the last part of a dotted path (digits index lists)."""
+    *parents, name = path.split(".")
+    for part in parents:
+        msg = msg[int(part)] if part.isdigit() else getattr(msg, part)
+    return msg, name
+
+
+def _field_type(parent, name: str) -> str:
+    return parent.get_fields_and_field_types()[name]
+
+
+class TypedFieldTemplate:
+    """Serialize copies of ``template`` that differ in header.stamp and ``fields`` only.
+
+    Args:
+        template: a message with a ``header``; everything but the stamp and ``fields`` (strings,
+            list lengths, other values) is kept as it is here.
+        fields: dotted paths of numeric fields (``"states.0.h"``, ``"iterations"``), in the
+            order of the values given to :meth:`serialize`; types double, boolean, uint8,
+            uint32 and uint64.
+
+    Raises:
+        ValueError: a field of another type, or a layout that could not be located.
+    """
+
+    def __init__(self, template, fields: Sequence[str]):
+        self.fields = tuple(fields)
+        kind = type(template)
+        msg = deserialize_message(serialize_message(template), kind)  # a copy
+        groups: dict[str, tuple[list[int], list[int]]] = {}
+        for i, path in enumerate(self.fields):
+            parent, name = _parent(msg, path)
+            dtype, probes = _TYPES.get(_field_type(parent, name), (None, None))
+            if dtype is None:
+                raise ValueError(f"{kind.__name__}: {path} is not a numeric field")
+            kept = getattr(parent, name)
+            blobs = []
+            for probe in probes:
+                setattr(parent, name, probe)
+                blobs.append(np.frombuffer(serialize_message(msg), "u1"))
+            setattr(parent, name, kept)
+            changed = np.flatnonzero(blobs[0] != blobs[1])
+            size = np.dtype(dtype).itemsize
+            offset = changed[0] if changed.size else -1
+            if changed.size != size or offset < _ORIGIN or (offset - _ORIGIN) % size:
+                raise ValueError(f"{kind.__name__}: {path} not located in rclpy's "
+                                 "serialization")
+            index, order = groups.setdefault(dtype, ([], []))
+            index.append((offset - _ORIGIN) // size)
+            order.append(i)
+        self._buffer = bytearray(serialize_message(template))
+        self._stamp_offset = _ORIGIN + 0  # header.stamp opens every message with a header
+        self._views = [(np.frombuffer(self._buffer, dtype, (len(self._buffer) - _ORIGIN)
+                                      // np.dtype(dtype).itemsize, _ORIGIN),
+                        np.array(index), np.array(order)) for dtype, (index, order)
+                       in groups.items()]
+        check = deserialize_message(self.serialize(7, 8, np.zeros(len(self.fields))), kind)
+        if (check.header.stamp.sec, check.header.stamp.nanosec) != (7, 8):
+            raise ValueError(f"{kind.__name__}: header stamp not at the start")
+
+    def serialize(self, sec: int, nanosec: int, values) -> bytes:
+        """CDR bytes of the message stamped (sec, nanosec) with ``values``, one per field.
+
+        Values are cast to each field's type (booleans and counters from floats).
+        """
+        _STAMP.pack_into(self._buffer, self._stamp_offset, sec, nanosec)
+        values = np.asarray(values, dtype=float)
+        for view, index, order in self._views:
+            view[index] = values[order]
+        return bytes(self._buffer)
