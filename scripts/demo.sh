@@ -19,10 +19,24 @@ SCENARIO="${DEMO_SCENARIO:-scenarios/iva_collision.yaml}"
 NAME="$(basename "$SCENARIO" .yaml)"
 echo "[demo] $SCENARIO with adaptive_gains, velocity_damper, viability (ROS_DOMAIN_ID=$ROS_DOMAIN_ID, loopback DDS)"
 runs=()
-for formulation in adaptive_gains velocity_damper viability; do
+formulations=(adaptive_gains velocity_damper viability)
+t0=$(date +%s.%N)
+for formulation in "${formulations[@]}"; do
   run_scenario "$SCENARIO" --formulation "$formulation" --out "$OUT/${NAME}_$formulation" --force --no-analysis
   runs+=("$OUT/${NAME}_$formulation")
 done
+t1=$(date +%s.%N)
 analyze "${runs[@]}" --out "$OUT" --video --video-size "${DEMO_VIDEO_SIZE:-640x480}"
+t2=$(date +%s.%N)
+# the runs' speed against the simulated time (start-up and the recorder's finish included)
+python - "$SCENARIO" "${#formulations[@]}" "$t0" "$t1" "$t2" <<'PY'
+import sys
+from controller_pkg.scenario import load_scenario
+scenario, runs, t0, t1, t2 = sys.argv[1], int(sys.argv[2]), *map(float, sys.argv[3:])
+sim = runs * load_scenario(scenario).duration
+print(f"[demo] {runs} runs: {sim:.1f} s simulated in {t1 - t0:.1f} s wall "
+      f"({sim / (t1 - t0):.2f}x real time, lockstep, start-up included); "
+      f"analysis and videos {t2 - t1:.1f} s")
+PY
 echo "[demo] done: $OUT/results.md, $OUT/*.png, videos $OUT/${NAME}_*.{mp4,gif} and $OUT/side_by_side.*"
 echo "[demo] 'make results' publishes the table and plots into docs/results/ and the README"

@@ -5,7 +5,8 @@ system) each process spends per control cycle (the machine's load moves it much 
 time) and the state-to-command latency, median and p99: with ``--recorder`` from the bag
 (publish time of the command answering state k minus publish time of state k, both stamped by
 DDS at the writers: no observer in the path), otherwise as seen by a light observer process
-(raw subscriptions, stamps read from the bytes). Targets (issue 10): real-time factor >= 5
+(raw subscriptions, stamps read from the bytes). With ``--recorder`` it also prints the cycle's
+wall-time budget from the bag (:func:`cycle_budget`). Targets (issue 10): real-time factor >= 5
 (2 processes), >= 3 with the recorder; latency p99 <= 1 ms.
 
     python tests/bench/bench_closed_loop.py [--seconds 10] [--runs 3] [--recorder]
@@ -59,15 +60,50 @@ class Observer(Node):
         self.sim_time = sec + 1e-9 * nanosec
 
 
-def bag_latency(bag: str) -> np.ndarray:
-    """Command publish time minus state publish time [s], per answered state, from a bag."""
+#: Topics of the cycle budget, all stamped with the state's stamp (bytes 4:12 of the CDR).
+BUDGET_TOPICS = ("/joint_states", "/imu", "/joint_commands", "/controller/status",
+                 "/sim/ground_truth/joints")
+
+
+def bag_timeline(bag: str) -> dict[str, dict[bytes, int]]:
+    """First publish time [ns] of each stamp on each budget topic (DDS source timestamps)."""
     from controller_pkg.recording import BagReader
 
-    state, cmd = {}, {}
-    for m in BagReader(Path(bag)).messages(["/joint_states", "/joint_commands"]):
-        (state if m.topic == "/joint_states" else cmd).setdefault(m.data[4:12],
-                                                                  m.publish_time_ns)
+    first = {t: {} for t in BUDGET_TOPICS}
+    for m in BagReader(Path(bag)).messages(list(BUDGET_TOPICS)):
+        first[m.topic].setdefault(m.data[4:12], m.publish_time_ns)
+    return first
+
+
+def bag_latency(timeline: dict) -> np.ndarray:
+    """Command publish time minus state publish time [s], per answered state."""
+    state, cmd = timeline["/joint_states"], timeline["/joint_commands"]
     return np.array([1e-9 * (cmd[k] - t) for k, t in state.items() if k in cmd])
+
+
+def cycle_budget(timeline: dict) -> dict[str, float]:
+    """Median wall time of each leg of the lockstep cycle [s], from the publish times.
+
+    state -> imu: the simulator's second publication; imu -> command: the controller's cycle
+    (receive, step, command); command -> next state: the simulator's (receive, guard, physics,
+    read-out); command -> status: the controller's extras after the command (constraints,
+    estimated base, viewer topics, status), which overlap the simulator's leg.
+    """
+    js = timeline["/joint_states"]
+    keys = sorted(js, key=js.get)
+
+    def leg(a: str, b: str, shift: int = 0) -> float:
+        ta, tb = timeline[a], timeline[b]
+        pairs = [(ta.get(k), tb.get(n)) for k, n in zip(keys, keys[shift:], strict=False)]
+        d = [y - x for x, y in pairs if x is not None and y is not None]
+        return 1e-9 * float(np.median(d)) if d else float("nan")
+
+    return {"cycle": leg("/joint_states", "/joint_states", 1),
+            "state -> imu": leg("/joint_states", "/imu"),
+            "imu -> command": leg("/imu", "/joint_commands"),
+            "command -> next state": leg("/joint_commands", "/joint_states", 1),
+            "command -> status": leg("/joint_commands", "/controller/status"),
+            "state -> ground truth": leg("/joint_states", "/sim/ground_truth/joints")}
 
 
 def cpu_seconds(pid: int) -> float:
@@ -130,11 +166,13 @@ def run_once(seconds: float, folder: str, recorder: bool = False, viewer: bool =
                 p.kill()
         ex.remove_node(node)
         node.destroy_node()
+    budget = {}
     if recorder:
-        lat = bag_latency(bag)
+        timeline = bag_timeline(bag)
+        lat, budget = bag_latency(timeline), cycle_budget(timeline)
     else:
         lat = np.array([node.cmd_t[k] - t for k, t in node.state_t.items() if k in node.cmd_t])
-    return {"rtf": sim / wall, "latency": lat, "cpu": cpu}
+    return {"rtf": sim / wall, "latency": lat, "cpu": cpu, "budget": budget}
 
 
 def main():
@@ -154,7 +192,7 @@ def main():
     if args.rt_priority and args.recorder:
         parser.error("--rt-priority with --recorder: the loop would starve the recorder")
     rclpy.init()
-    rtfs, lats, cpus = [], [], []
+    rtfs, lats, cpus, budgets = [], [], [], []
     with tempfile.TemporaryDirectory() as folder:
         for i in range(args.runs):
             r = run_once(args.seconds, folder, args.recorder, not args.no_viewer_topics,
@@ -162,6 +200,7 @@ def main():
             rtfs.append(r["rtf"])
             lats.append(r["latency"])
             cpus.append(r["cpu"])
+            budgets.append(r["budget"])
             print(f"run {i}: real-time factor {r['rtf']:.2f}x, latency median "
                   f"{1e3 * np.median(r['latency']):.2f} ms, p99 "
                   f"{1e3 * np.percentile(r['latency'], 99):.2f} ms "
@@ -179,6 +218,9 @@ def main():
           f"{1e3 * np.percentile(allat, 99):.2f} ms (target p99 <= 1 ms); CPU per cycle "
           "(user + system, median of runs; less load-dependent than wall time) "
           + ", ".join(f"{n} {1e6 * np.median([c[n] for c in cpus]):.0f} us" for n in cpus[0]))
+    if args.recorder:
+        print("cycle budget from the bag (publish times, median of runs' medians): " + ", ".join(
+            f"{leg} {1e3 * np.median([b[leg] for b in budgets]):.2f} ms" for leg in budgets[0]))
     rclpy.try_shutdown()
 
 
