@@ -1,15 +1,17 @@
 """Benchmark: the closed loop over DDS, sim_bridge and qp_controller as separate processes.
 
-Prints the lockstep real-time factor (sim seconds per wall second), the CPU time (user +
+Prints the lockstep real-time factor (sim seconds per wall second, from the simulator's own
+/diagnostics at 10 Hz: the observer is on none of the loop's topics), the CPU time (user +
 system) each process spends per control cycle (the machine's load moves it much less than wall
-time) and the state-to-command latency, median and p99: with ``--recorder`` from the bag
-(publish time of the command answering state k minus publish time of state k, both stamped by
-DDS at the writers: no observer in the path), otherwise as seen by a light observer process
-(raw subscriptions, stamps read from the bytes). With ``--recorder`` it also prints the cycle's
-wall-time budget from the bag (:func:`cycle_budget`). Targets (issue 10): real-time factor >= 5
-(2 processes), >= 3 with the recorder; latency p99 <= 1 ms.
+time) and, with ``--recorder``, the state-to-command latency from the bag (publish time of the
+command answering state k minus publish time of state k, both stamped by DDS at the writers: no
+observer in the path), median and p99, and the cycle's wall-time budget (:func:`cycle_budget`).
+``--observer-latency`` (without the recorder) has the observer time states and commands as it
+receives them instead, a third process on the loop's topics. Targets (issue 10): real-time
+factor >= 5 (2 processes), >= 3 with the recorder; latency p99 <= 1 ms.
 
     python tests/bench/bench_closed_loop.py [--seconds 10] [--runs 3] [--recorder]
+        [--observer-latency]   # without --recorder: latency as a third process sees it
         [--no-viewer-topics]   # /tf and /controller/markers off, to see what they cost
         [--rt-priority 50]     # sim_bridge and qp_controller under SCHED_FIFO
 """
@@ -18,7 +20,6 @@ import argparse
 import os
 import shutil
 import signal
-import struct
 import subprocess
 import tempfile
 import time
@@ -27,19 +28,23 @@ from pathlib import Path
 import numpy as np
 import rclpy
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from controller_pkg.ros.process_priority import make_realtime
 
 
 class Observer(Node):
-    """Receive times of states and commands by stamp, and the sim clock (raw, no decoding)."""
+    """The sim time from the simulator's /diagnostics (10 Hz: nothing on the loop's topics).
 
-    def __init__(self, latency: bool = True):
+    With ``latency``, also the receive times of states and commands by stamp (raw, no
+    decoding): a third process on the loop's topics, whose wake-ups load the loop.
+    """
+
+    def __init__(self, latency: bool = False):
         super().__init__("bench_observer")
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         self.state_t, self.cmd_t = {}, {}
@@ -47,7 +52,7 @@ class Observer(Node):
         if latency:
             self.create_subscription(JointState, "/joint_states", self.on_state, qos, raw=True)
             self.create_subscription(JointState, "/joint_commands", self.on_cmd, qos, raw=True)
-        self.create_subscription(Clock, "/clock", self.on_clock, qos, raw=True)
+        self.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 10)
 
     def on_state(self, data: bytes):
         self.state_t.setdefault(data[4:12], time.perf_counter())
@@ -55,9 +60,11 @@ class Observer(Node):
     def on_cmd(self, data: bytes):
         self.cmd_t.setdefault(data[4:12], time.perf_counter())
 
-    def on_clock(self, data: bytes):
-        sec, nanosec = struct.unpack_from("<iI", data, 4)
-        self.sim_time = sec + 1e-9 * nanosec
+    def on_diagnostics(self, msg: DiagnosticArray):
+        for status in msg.status:
+            if status.name.startswith("sim_bridge"):
+                values = {kv.key: kv.value for kv in status.values}
+                self.sim_time = float(values.get("sim_time", self.sim_time))
 
 
 #: Topics of the cycle budget, all stamped with the state's stamp (bytes 4:12 of the CDR).
@@ -112,11 +119,16 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+#: Period of the simulator's /diagnostics, where the bench reads the sim time [s].
+DIAGNOSTICS_PERIOD = 0.1
+
+
 def run_once(seconds: float, folder: str, recorder: bool = False, viewer: bool = True,
-             priority: int = 0) -> dict:
+             priority: int = 0, observer_latency: bool = False) -> dict:
     params = os.path.join(folder, "sim.yaml")
     with open(params, "w") as f:
-        yaml.safe_dump({"sim_bridge": {"ros__parameters": {"mode": "lockstep"}}}, f)
+        yaml.safe_dump({"sim_bridge": {"ros__parameters": {
+            "mode": "lockstep", "diagnostics.period": DIAGNOSTICS_PERIOD}}}, f)
     bag = os.path.join(folder, f"bag_{time.monotonic_ns()}")
     off = [] if viewer else ["-p", "tf.rate:=0.0", "-p", "markers.rate:=0.0"]
     procs, names = [], []
@@ -141,7 +153,7 @@ def run_once(seconds: float, folder: str, recorder: bool = False, viewer: bool =
         refused = make_realtime(p.pid, priority)
         if refused:
             print(f"{refused}: normal priority")
-    node = Observer(latency=not recorder)
+    node = Observer(latency=observer_latency)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     try:
@@ -166,13 +178,23 @@ def run_once(seconds: float, folder: str, recorder: bool = False, viewer: bool =
                 p.kill()
         ex.remove_node(node)
         node.destroy_node()
+        ex.shutdown()
     budget = {}
     if recorder:
         timeline = bag_timeline(bag)
         lat, budget = bag_latency(timeline), cycle_budget(timeline)
-    else:
+    elif observer_latency:
         lat = np.array([node.cmd_t[k] - t for k, t in node.state_t.items() if k in node.cmd_t])
+    else:
+        lat = np.array([np.nan])
     return {"rtf": sim / wall, "latency": lat, "cpu": cpu, "budget": budget}
+
+
+def _latency(lat: np.ndarray) -> str:
+    if not np.isfinite(lat).any():
+        return "latency not measured (--recorder: from the bag)"
+    return (f"latency median {1e3 * np.median(lat):.2f} ms, p99 "
+            f"{1e3 * np.percentile(lat, 99):.2f} ms ({lat.size} states)")
 
 
 def main():
@@ -181,6 +203,10 @@ def main():
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--recorder", action="store_true",
                         help="also run mcap_recorder; latency from the bag's publish times")
+    parser.add_argument("--observer-latency", action="store_true",
+                        help="without --recorder: latency as seen by the observer, which then "
+                        "subscribes to /joint_states and /joint_commands (a third process on the "
+                        "loop's topics: it slows the loop)")
     parser.add_argument("--no-viewer-topics", action="store_true",
                         help="tf.rate and markers.rate 0 (no /tf, no /controller/markers)")
     parser.add_argument("--rt-priority", type=int, default=0, metavar="N",
@@ -196,26 +222,24 @@ def main():
     with tempfile.TemporaryDirectory() as folder:
         for i in range(args.runs):
             r = run_once(args.seconds, folder, args.recorder, not args.no_viewer_topics,
-                         args.rt_priority)
+                         args.rt_priority, args.observer_latency and not args.recorder)
             rtfs.append(r["rtf"])
             lats.append(r["latency"])
             cpus.append(r["cpu"])
             budgets.append(r["budget"])
-            print(f"run {i}: real-time factor {r['rtf']:.2f}x, latency median "
-                  f"{1e3 * np.median(r['latency']):.2f} ms, p99 "
-                  f"{1e3 * np.percentile(r['latency'], 99):.2f} ms "
-                  f"({r['latency'].size} states); CPU per cycle "
+            print(f"run {i}: real-time factor {r['rtf']:.2f}x, {_latency(r['latency'])}; "
+                  "CPU per cycle "
                   + ", ".join(f"{n} {1e6 * c:.0f} us" for n, c in r["cpu"].items()))
     allat = np.concatenate(lats)
-    if args.rt_priority:
+    if args.rt_priority and args.observer_latency:
         print("(under --rt-priority the observer, at normal priority, reads states and commands "
               "late and together: its latency figures mean nothing)")
     what = "3 processes with the recorder, latency from the bag" if args.recorder else \
-        "2 processes, latency seen by an observer"
+        "2 processes and an observer on their topics" if args.observer_latency else \
+        "2 processes, no latency without --recorder"
     print(f"closed loop over DDS ({what}, lockstep): real-time factor median "
           f"{np.median(rtfs):.2f}x (target >= {3 if args.recorder else 5}); state-to-command "
-          f"latency median {1e3 * np.median(allat):.2f} ms, p99 "
-          f"{1e3 * np.percentile(allat, 99):.2f} ms (target p99 <= 1 ms); CPU per cycle "
+          f"{_latency(allat)} (target p99 <= 1 ms); CPU per cycle "
           "(user + system, median of runs; less load-dependent than wall time) "
           + ", ".join(f"{n} {1e6 * np.median([c[n] for c in cpus]):.0f} us" for n in cpus[0]))
     if args.recorder:
