@@ -65,3 +65,35 @@ def test_status_counters_of_every_width_are_patched():
 def test_a_string_field_is_refused():
     with pytest.raises(ValueError, match="qp_status_text"):
         TypedFieldTemplate(ControllerStatus(), ("qp_status_text",))
+
+
+def test_fields_are_located_whatever_rclpy_leaves_in_the_padding(monkeypatch):
+    """rclpy leaves padding bytes uninitialised: in a process whose heap has been used they
+    differ between two serializations of one message (seen in the full suite: every template
+    was refused). Here the padding after each row's ``active`` is random in every call."""
+    from controller_pkg.ros import typed_field_template as tft
+
+    rng = np.random.default_rng(5)
+    msg = constraint_states(Time(sec=1, nanosec=2), _states(rng, rows=(3, 1), names=("a", "bb")))
+    fields = [f"states.{i}.{f}" for i in range(4) for f in ("active", "h", "kv")]
+    clean = TypedFieldTemplate(msg, fields)
+    actives = [tft._locate(msg, msg.states[i], "active", (False, True), np.dtype("u1"))
+               for i in range(4)]
+    padding = [o + 1 + k for o in actives for k in range((8 - (o + 1 - 4) % 8) % 8)]
+    assert padding  # the layout has padding after the booleans
+    real = tft.serialize_message
+
+    def dirty(message):
+        blob = bytearray(real(message))
+        for o in padding:
+            blob[o] = int(rng.integers(0, 256))
+        return bytes(blob)
+
+    monkeypatch.setattr(tft, "serialize_message", dirty)
+    serializer = TypedFieldTemplate(msg, fields)
+    values = rng.normal(size=len(fields))
+    values[0::3] = [1, 0, 1, 1]
+    got = deserialize_message(serializer.serialize(5, 6, values), ConstraintStateArray)
+    assert [getattr(got.states[i], f) for i in range(4) for f in ("active", "h", "kv")] == \
+        [bool(v) if k % 3 == 0 else v for k, v in enumerate(values)]
+    assert clean.serialize(5, 6, values) != b""  # the clean template works too

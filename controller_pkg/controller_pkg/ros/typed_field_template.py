@@ -4,7 +4,8 @@
 searching sentinel values; an array of constraint rows or a status message also has booleans and
 unsigned integers, where a sentinel is not unique. Here each field's bytes are located by
 difference: the template is serialized with the field set to two values that differ in every
-byte, and the run of bytes that changed is the field. rclpy serializes the template once per
+byte, and the one offset that holds each value in every serialization is the field (padding is
+never compared: rclpy leaves it uninitialised). rclpy serializes the template once per
 layout (strings, list lengths); each message then costs a few numpy stores, where rclpy's
 conversion of a ConstraintStateArray or a ControllerStatus costs 60-250 us a cycle.
 """
@@ -41,6 +42,29 @@ def _field_type(parent, name: str) -> str:
     return parent.get_fields_and_field_types()[name]
 
 
+def _locate(msg, parent, name: str, probes, dtype: np.dtype, repeats: int = 3) -> int:
+    """Byte offset of ``parent.name`` in ``msg``'s serialization; -1 if not exactly one.
+
+    The offset where every serialization holds the probe value set; the padding bytes around
+    it are not compared: rclpy leaves them uninitialised, so they differ from one
+    serialization to the next in a process whose heap has been used (a field located by a
+    plain difference then looked several bytes wide).
+    """
+    kept = getattr(parent, name)
+    found = None
+    for probe in probes:
+        setattr(parent, name, probe)
+        pattern = np.frombuffer(np.array(probe, dtype).tobytes(), "u1")
+        for _ in range(repeats):
+            blob = np.frombuffer(serialize_message(msg), "u1")
+            windows = np.lib.stride_tricks.sliding_window_view(blob, pattern.size)
+            hits = np.all(windows == pattern, axis=1)
+            found = hits if found is None else found & hits
+    setattr(parent, name, kept)
+    offsets = np.flatnonzero(found)
+    return int(offsets[0]) if offsets.size == 1 else -1
+
+
 class TypedFieldTemplate:
     """Serialize copies of ``template`` that differ in header.stamp and ``fields`` only.
 
@@ -65,16 +89,9 @@ class TypedFieldTemplate:
             dtype, probes = _TYPES.get(_field_type(parent, name), (None, None))
             if dtype is None:
                 raise ValueError(f"{kind.__name__}: {path} is not a numeric field")
-            kept = getattr(parent, name)
-            blobs = []
-            for probe in probes:
-                setattr(parent, name, probe)
-                blobs.append(np.frombuffer(serialize_message(msg), "u1"))
-            setattr(parent, name, kept)
-            changed = np.flatnonzero(blobs[0] != blobs[1])
             size = np.dtype(dtype).itemsize
-            offset = changed[0] if changed.size else -1
-            if changed.size != size or offset < _ORIGIN or (offset - _ORIGIN) % size:
+            offset = _locate(msg, parent, name, probes, np.dtype(dtype))
+            if offset < _ORIGIN or (offset - _ORIGIN) % size:
                 raise ValueError(f"{kind.__name__}: {path} not located in rclpy's "
                                  "serialization")
             index, order = groups.setdefault(dtype, ([], []))
