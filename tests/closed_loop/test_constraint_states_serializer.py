@@ -97,3 +97,19 @@ def test_fields_are_located_whatever_rclpy_leaves_in_the_padding(monkeypatch):
     assert [getattr(got.states[i], f) for i in range(4) for f in ("active", "h", "kv")] == \
         [bool(v) if k % 3 == 0 else v for k, v in enumerate(values)]
     assert clean.serialize(5, 6, values) != b""  # the clean template works too
+
+
+def test_a_layout_without_template_publishes_rclpy_s_message(monkeypatch):
+    from controller_pkg.ros import constraint_states_serializer as css
+
+    def refuse(*_args):
+        raise ValueError("not located")
+
+    monkeypatch.setattr(css, "TypedFieldTemplate", refuse)
+    serializer = ConstraintStatesSerializer()
+    rng = np.random.default_rng(6)
+    stamp = Time(sec=1, nanosec=2)
+    for _ in range(3):
+        states = _states(rng)
+        assert str(serializer.serialize(stamp, states)) == str(constraint_states(stamp, states))
+    assert serializer.unpatched == 1  # one layout, counted once

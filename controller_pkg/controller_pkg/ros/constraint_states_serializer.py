@@ -36,18 +36,33 @@ def _row_values(states) -> np.ndarray:
 
 
 class ConstraintStatesSerializer:
-    """ConstraintStateArray bytes of a step's constraint states (see the module docstring)."""
+    """ConstraintStateArray bytes of a step's constraint states (see the module docstring).
+
+    Attributes:
+        unpatched: layouts no template could be built for; their messages are rclpy's (the
+            same message, at rclpy's cost): a layout problem never stops the control loop.
+    """
 
     def __init__(self):
         self._layout = None
         self._template = None
+        self.unpatched = 0
 
-    def serialize(self, stamp: Time, states) -> bytes:
-        """CDR bytes of :func:`~controller_pkg.ros.conversions.constraint_states`."""
+    def serialize(self, stamp: Time, states):
+        """CDR bytes of :func:`~controller_pkg.ros.conversions.constraint_states`.
+
+        For a layout without a template, that message itself (both publish).
+        """
         layout = _layout(states)
         if layout != self._layout:
             msg = constraint_states(stamp, states)
             fields = [f"states.{i}.{f}" for i in range(len(msg.states)) for f in ROW_FIELDS]
-            self._template = TypedFieldTemplate(msg, fields)
             self._layout = layout
+            try:
+                self._template = TypedFieldTemplate(msg, fields)
+            except ValueError:
+                self._template = None
+                self.unpatched += 1
+        if self._template is None:
+            return constraint_states(stamp, states)
         return self._template.serialize(stamp.sec, stamp.nanosec, _row_values(states))

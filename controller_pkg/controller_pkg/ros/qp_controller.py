@@ -649,6 +649,7 @@ class QpControllerNode(Node):
                   else f"{self.period.period * 1e3:.3f}",
                   "state_gaps": self.period.gaps,
                   "distance_fallbacks": self.distance_fallbacks,
+                  "constraints_unpatched": self.constraints_bytes.unpatched,
                   **{f"guard.{k}": v for k, v in ctl.guard.counts.items()},
                   **{f"events.{k}": v for k, v in sorted(self.faults.counts.items())}}
         status = DiagnosticStatus(
