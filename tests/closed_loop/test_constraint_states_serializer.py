@@ -77,7 +77,7 @@ def test_fields_are_located_whatever_rclpy_leaves_in_the_padding(monkeypatch):
     msg = constraint_states(Time(sec=1, nanosec=2), _states(rng, rows=(3, 1), names=("a", "bb")))
     fields = [f"states.{i}.{f}" for i in range(4) for f in ("active", "h", "kv")]
     clean = TypedFieldTemplate(msg, fields)
-    actives = [tft._locate(msg, msg.states[i], "active", (False, True), np.dtype("u1"))
+    actives = [tft._locate(msg, msg.states[i], "active", "bool")
                for i in range(4)]
     padding = [o + 1 + k for o in actives for k in range((8 - (o + 1 - 4) % 8) % 8)]
     assert padding  # the layout has padding after the booleans

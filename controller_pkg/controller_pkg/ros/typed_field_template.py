@@ -2,10 +2,10 @@
 
 :class:`~controller_pkg.ros.float_field_template.FloatFieldTemplate` finds float64 fields by
 searching sentinel values; an array of constraint rows or a status message also has booleans and
-unsigned integers, where a sentinel is not unique. Here each field's bytes are located by
-difference: the template is serialized with the field set to two values that differ in every
-byte, and the one offset that holds each value in every serialization is the field (padding is
-never compared: rclpy leaves it uninitialised). rclpy serializes the template once per
+unsigned integers, where a sentinel is not unique. Here each field is located by probing: the
+template is serialized with the field set to successive values, each unlike the one before in
+every byte, and the one offset that holds each value in its serialization is the field
+(padding, which rclpy leaves uninitialised, never does). rclpy serializes the template once per
 layout (strings, list lengths); each message then costs a few numpy stores, where rclpy's
 conversion of a ConstraintStateArray or a ControllerStatus costs 60-250 us a cycle.
 """
@@ -19,15 +19,21 @@ from rclpy.serialization import deserialize_message, serialize_message
 _ORIGIN = 4  # CDR alignment is relative to the end of the 4-byte encapsulation header
 _STAMP = struct.Struct("<iI")
 
-#: rosidl type -> (numpy dtype, two values that differ in every byte)
-_TYPES = {
-    "double": ("<f8", (struct.unpack("<d", b"\x11" * 8)[0], struct.unpack("<d", b"\x22" * 8)[0])),
-    "boolean": ("u1", (False, True)),
-    "uint8": ("u1", (0x11, 0x22)),
-    "octet": ("u1", (0x11, 0x22)),
-    "uint32": ("<u4", (0x1111_1111, 0x2222_2222)),
-    "uint64": ("<u8", (0x1111_1111_1111_1111, 0x2222_2222_2222_2222)),
-}
+#: Bytes of the successive probe values: each differs from the one before in every byte.
+_PROBE_BYTES = (0x11, 0x22, 0x33, 0x44, 0x55, 0x66)
+
+
+def _probes(dtype: str) -> list:
+    """Six probe values of a numpy dtype, each unlike the one before in every byte."""
+    if dtype == "bool":
+        return [False, True] * 3
+    return [np.frombuffer(bytes([b]) * np.dtype(dtype).itemsize, dtype)[0].item()
+            for b in _PROBE_BYTES]
+
+
+#: rosidl type -> numpy dtype
+_TYPES = {"double": "<f8", "boolean": "bool", "uint8": "u1", "octet": "u1", "uint32": "<u4",
+          "uint64": "<u8"}
 
 
 def _parent(msg, path: str):
@@ -42,24 +48,25 @@ def _field_type(parent, name: str) -> str:
     return parent.get_fields_and_field_types()[name]
 
 
-def _locate(msg, parent, name: str, probes, dtype: np.dtype, repeats: int = 3) -> int:
+def _locate(msg, parent, name: str, dtype: str) -> int:
     """Byte offset of ``parent.name`` in ``msg``'s serialization; -1 if not exactly one.
 
-    The offset where every serialization holds the probe value set; the padding bytes around
-    it are not compared: rclpy leaves them uninitialised, so they differ from one
-    serialization to the next in a process whose heap has been used (a field located by a
-    plain difference then looked several bytes wide).
+    The field is set to six successive probe values, each unlike the one before in every byte;
+    the offset is the one that holds each value in its serialization. rclpy leaves the padding
+    uninitialised: in a process whose heap has been used, padding bytes differ from one
+    serialization to the next, or repeat bytes of the one before (a plain difference between
+    two serializations then looked several bytes wide, or two places); neither holds every
+    probe in turn.
     """
     kept = getattr(parent, name)
     found = None
-    for probe in probes:
+    for probe in _probes(dtype):
         setattr(parent, name, probe)
         pattern = np.frombuffer(np.array(probe, dtype).tobytes(), "u1")
-        for _ in range(repeats):
-            blob = np.frombuffer(serialize_message(msg), "u1")
-            windows = np.lib.stride_tricks.sliding_window_view(blob, pattern.size)
-            hits = np.all(windows == pattern, axis=1)
-            found = hits if found is None else found & hits
+        blob = np.frombuffer(serialize_message(msg), "u1")
+        windows = np.lib.stride_tricks.sliding_window_view(blob, pattern.size)
+        hits = np.all(windows == pattern, axis=1)
+        found = hits if found is None else found & hits
     setattr(parent, name, kept)
     offsets = np.flatnonzero(found)
     return int(offsets[0]) if offsets.size == 1 else -1
@@ -86,11 +93,11 @@ class TypedFieldTemplate:
         groups: dict[str, tuple[list[int], list[int]]] = {}
         for i, path in enumerate(self.fields):
             parent, name = _parent(msg, path)
-            dtype, probes = _TYPES.get(_field_type(parent, name), (None, None))
+            dtype = _TYPES.get(_field_type(parent, name))
             if dtype is None:
                 raise ValueError(f"{kind.__name__}: {path} is not a numeric field")
             size = np.dtype(dtype).itemsize
-            offset = _locate(msg, parent, name, probes, np.dtype(dtype))
+            offset = _locate(msg, parent, name, dtype)
             if offset < _ORIGIN or (offset - _ORIGIN) % size:
                 raise ValueError(f"{kind.__name__}: {path} not located in rclpy's "
                                  "serialization")
@@ -103,9 +110,20 @@ class TypedFieldTemplate:
                                       // np.dtype(dtype).itemsize, _ORIGIN),
                         np.array(index), np.array(order)) for dtype, (index, order)
                        in groups.items()]
-        check = deserialize_message(self.serialize(7, 8, np.zeros(len(self.fields))), kind)
+        self._check(template)
+
+    def _check(self, template) -> None:
+        """Patched bytes decode to the template with distinct values in every field."""
+        kind = type(template)
+        values = np.arange(1, len(self.fields) + 1) % 2 ** 7  # fits every type, booleans aside
+        check = deserialize_message(self.serialize(7, 8, values), kind)
         if (check.header.stamp.sec, check.header.stamp.nanosec) != (7, 8):
             raise ValueError(f"{kind.__name__}: header stamp not at the start")
+        for path, value in zip(self.fields, values, strict=True):
+            parent, name = _parent(check, path)
+            got = getattr(parent, name)
+            if got != (bool(value) if isinstance(got, bool) else value):
+                raise ValueError(f"{kind.__name__}: {path} decodes to {got!r}, not {value}")
 
     def serialize(self, sec: int, nanosec: int, values) -> bytes:
         """CDR bytes of the message stamped (sec, nanosec) with ``values``, one per field.
