@@ -170,33 +170,31 @@ def main() -> None:
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
     print(f"{'solve time per cycle [ms]':<44}{'cycles':>7}{'p50':>8}{'p99':>8}{'p100':>9}"
           f"{'p100/dt':>10}{'CPU p100':>10}{'held':>6}")
+    def every(series, variant, skip=0):  # one variant's cycles over all cases and runs
+        return np.concatenate([t[skip:] for c in runs for t in series[c, variant]])
+
     worst = {}
     for variant in variants:
         for case in runs:
             t, c = np.concatenate(per[case, variant]), np.concatenate(cpu[case, variant])
             print(row(f"{variant}: {case}", t, c, held[case, variant]))
-        every = np.concatenate([np.concatenate(per[c, variant]) for c in runs])
-        every_cpu = np.concatenate([np.concatenate(cpu[c, variant]) for c in runs])
-        worst[variant] = every.max()
+        worst[variant] = every(per, variant).max()
         # where the worst cycles fall: the first ones of a run (cold solvers) or later
-        late = np.concatenate([t[10:] for c in runs for t in per[c, variant]])
-        late_cpu = np.concatenate([t[10:] for c in runs for t in cpu[c, variant]])
-        print(row(f"{variant}: all, past each run's first 10 cycles", late, late_cpu, 0))
-        print(row(f"{variant}: all", every, every_cpu, sum(held[c, variant] for c in runs)))
+        print(row(f"{variant}: all, past each run's first 10 cycles", every(per, variant, 10),
+                  every(cpu, variant, 10), 0))
+        print(row(f"{variant}: all", every(per, variant), every(cpu, variant),
+                  sum(held[c, variant] for c in runs)))
     for variant in list(variants)[1:]:
         print(f"p100 {variant} / before: {worst[variant] / worst['before']:.3f}")
-    print("the solver's work per cycle, by the cost model (load-independent) [ms]: p99 / p100 "
-          "(p100 / dt)")
-    for variant in variants:
-        w = 1e3 * np.concatenate([np.concatenate(work[c, variant]) for c in runs])
-        print(f"  {variant:<20} {np.percentile(w, 99):6.2f} / {w.max():6.2f} "
-              f"({100 * w.max() / (1e3 * DT):.0f}%)")
-    print("the solves' CPU time per cycle (this thread's; wall minus this is waiting for a "
-          "core) [ms]: p99 / p100 (p100 / dt)")
-    for variant in variants:
-        c = 1e3 * np.concatenate([np.concatenate(cpu[k, variant]) for k in runs])
-        print(f"  {variant:<20} {np.percentile(c, 99):6.2f} / {c.max():6.2f} "
-              f"({100 * c.max() / (1e3 * DT):.0f}%)")
+    for title, series in (
+            ("the solver's work per cycle, by the cost model (load-independent)", work),
+            ("the solves' CPU time per cycle (this thread's; wall minus this is waiting for a "
+             "core)", cpu)):
+        print(f"{title} [ms]: p99 / p100 (p100 / dt)")
+        for variant in variants:
+            w = 1e3 * every(series, variant)
+            print(f"  {variant:<20} {np.percentile(w, 99):6.2f} / {w.max():6.2f} "
+                  f"({100 * w.max() / (1e3 * DT):.0f}%)")
     fit, model = measured_costs(times.solves), SolveCosts()
     print("cost model per element of (n_eq + n_in) x n [ns]: "
           + ", ".join(f"{k} {1e9 * getattr(model, k):.1f} (median on this run "
