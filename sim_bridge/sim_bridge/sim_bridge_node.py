@@ -37,14 +37,14 @@ from std_srvs.srv import SetBool, Trigger
 from controller_pkg.params_file import unknown_key_message, unknown_keys
 from controller_pkg.ros.conversions import MessageError
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
-from controller_pkg.ros.float_field_template import (
-    IMU_FIELDS,
-    ODOMETRY_FIELDS,
-    FloatFieldTemplate,
-)
 from controller_pkg.ros.joint_state_serializer import JointStateSerializer
 from controller_pkg.ros.sensor_cdr import JointStateReader
 from controller_pkg.ros.startup import EXIT_CONFIGURATION, start_node_process
+from controller_pkg.ros.typed_field_template import (
+    IMU_FIELDS,
+    ODOMETRY_FIELDS,
+    TypedFieldTemplate,
+)
 from controller_pkg.ros.visualization_publisher import LinkTfPublisher, publish_robot_description
 from sim_bridge.diagnostics import DiagnosticWindow, Throttle
 from sim_bridge.driver import TimedCommand
@@ -233,13 +233,13 @@ class SimBridgeNode(Node):
             cov[[0, 4, 8]] = std**2
             setattr(imu, field, cov.tolist())
         # Imu and Odometry from CDR templates: rclpy's conversion costs 40-50 us each
-        self._imu_bytes = FloatFieldTemplate(imu, IMU_FIELDS)
+        self._imu_bytes = TypedFieldTemplate(imu, IMU_FIELDS)
         self._last_imu = b""
         self._clock_msg = Clock()
         gt_base = Odometry()
         gt_base.header.frame_id = "world"
         gt_base.child_frame_id = self.sim.mj.root_body
-        self._gt_base_bytes = FloatFieldTemplate(gt_base, ODOMETRY_FIELDS)
+        self._gt_base_bytes = TypedFieldTemplate(gt_base, ODOMETRY_FIELDS)
         # fixed names: serialized from a CDR template (rclpy's conversion of 32 names costs
         # more than the rest of the publication)
         fields = ("position", "velocity") if self.publish_velocities else ("position",)

@@ -7,7 +7,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
 from constraint_msgs.msg import ConstraintState, ConstraintStateArray, ControllerStatus
-from controller_pkg.ros.float_field_template import ODOMETRY_FIELDS, FloatFieldTemplate
+from controller_pkg.ros.typed_field_template import ODOMETRY_FIELDS, TypedFieldTemplate
 
 
 class MessageError(ValueError):
@@ -105,7 +105,7 @@ class EstimatedBase:
         template = Odometry()
         template.header.frame_id = "world"
         template.child_frame_id = "base_link"
-        self._bytes = FloatFieldTemplate(template, ODOMETRY_FIELDS)
+        self._bytes = TypedFieldTemplate(template, ODOMETRY_FIELDS)
 
     def serialize(self, stamp, q: np.ndarray, v: np.ndarray) -> bytes:
         """CDR bytes of the estimate of the state stamped ``stamp``."""

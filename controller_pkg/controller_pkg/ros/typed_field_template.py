@@ -1,13 +1,13 @@
 """Messages serialized by patching numeric fields of any type, nested lists included.
 
-:class:`~controller_pkg.ros.float_field_template.FloatFieldTemplate` finds float64 fields by
-searching sentinel values; an array of constraint rows or a status message also has booleans and
-unsigned integers, where a sentinel is not unique. Here each field is located by probing: the
-template is serialized with the field set to successive values, each unlike the one before in
-every byte, and the one offset that holds each value in its serialization is the field
-(padding, which rclpy leaves uninitialised, never does). rclpy serializes the template once per
-layout (strings, list lengths); each message then costs a few numpy stores, where rclpy's
-conversion of a ConstraintStateArray or a ControllerStatus costs 60-250 us a cycle.
+rclpy's conversion of a message costs 20-250 us (an Imu with its covariance arrays, an Odometry,
+a ConstraintStateArray, a ControllerStatus), every cycle, for a few values that change. rclpy
+serializes a template once per layout (strings, list lengths); each message then costs a few
+numpy stores of its stamp and values (published raw, ``Publisher.publish(bytes)``). Each field
+is located by probing: the template is serialized with the field set to successive values, each
+unlike the one before in every byte, and the one offset that holds each value in its
+serialization is the field (padding, which rclpy leaves uninitialised, never does); the
+template is then checked by a round trip through rclpy's deserializer.
 """
 
 import struct
@@ -135,3 +135,16 @@ class TypedFieldTemplate:
         for view, index, order in self._views:
             view[index] = values[order]
         return bytes(self._buffer)
+
+
+#: The changing fields of sensor_msgs/Imu: orientation xyzw, angular velocity, acceleration.
+IMU_FIELDS = (*(f"orientation.{c}" for c in "xyzw"),
+              *(f"angular_velocity.{c}" for c in "xyz"),
+              *(f"linear_acceleration.{c}" for c in "xyz"))
+
+#: The changing fields of nav_msgs/Odometry: position, orientation xyzw, linear and angular
+#: velocity.
+ODOMETRY_FIELDS = (*(f"pose.pose.position.{c}" for c in "xyz"),
+                   *(f"pose.pose.orientation.{c}" for c in "xyzw"),
+                   *(f"twist.twist.linear.{c}" for c in "xyz"),
+                   *(f"twist.twist.angular.{c}" for c in "xyz"))

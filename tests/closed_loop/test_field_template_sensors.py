@@ -6,10 +6,10 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import Imu
 
-from controller_pkg.ros.float_field_template import (
+from controller_pkg.ros.typed_field_template import (
     IMU_FIELDS,
     ODOMETRY_FIELDS,
-    FloatFieldTemplate,
+    TypedFieldTemplate,
 )
 
 
@@ -29,7 +29,7 @@ def test_patched_bytes_are_the_message_rclpy_would_serialize(template, fields):
         template.pose.covariance[[0, 7, 35]] = (1e-4, 2e-4, 3e-4)
     else:
         template.orientation_covariance[[0, 4, 8]] = 1e-6
-    serializer = FloatFieldTemplate(template, fields)
+    serializer = TypedFieldTemplate(template, fields)
     rng = np.random.default_rng(2)
     for _ in range(20):
         values = rng.normal(size=len(fields))
@@ -50,4 +50,4 @@ def test_patched_bytes_are_the_message_rclpy_would_serialize(template, fields):
 
 def test_a_field_that_is_not_a_double_is_refused():
     with pytest.raises(ValueError, match="child_frame_id"):
-        FloatFieldTemplate(Odometry(), ("child_frame_id",))
+        TypedFieldTemplate(Odometry(), ("child_frame_id",))
