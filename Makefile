@@ -33,10 +33,12 @@ faults: setup
 	@bash -c 'set -o pipefail; unset ROS_DOMAIN_ID; source ros_ws/env.sh && python -m pytest \
 	  tests/faults -q -s -p no:cacheprovider 2>&1 | grep -E "^\||passed|failed|error"'
 
-# The second robot's results table (Unitree G1: every scenarios/g1 file with each formulation,
-# lockstep, in-process); runs under runs/robots/g1/, the table printed and in its results.md.
+# The other robots' results tables (Unitree G1, PAL's Talos: every scenarios/<robot> file with
+# each formulation, lockstep, in-process); runs under runs/robots/<robot>/, each table printed
+# and in its results.md.
 robots: setup
-	@bash -c 'source ros_ws/env.sh && python scripts/robot_results.py scenarios/g1 --out runs/robots/g1'
+	@bash -c 'source ros_ws/env.sh && for r in g1 talos; do \
+	  python scripts/robot_results.py scenarios/$$r --out runs/robots/$$r || exit 1; done'
 
 # Developer check (needs tcpdump, not in CI): no packet of a two-process exchange leaves loopback.
 check-loopback: setup

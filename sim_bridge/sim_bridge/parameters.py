@@ -74,7 +74,7 @@ PARAMETERS: tuple[Param, ...] = (
     Param("robot.locked_joints", list(_FINGERS),
           "joints removed from the model, fixed at the initial posture ([''] = none); "
           "default: JVRC-1 fingers"),
-    Param("robot.imu_frame", "gsensor", "URDF frame of the IMU (must be on the floating base)"),
+    Param("robot.imu_frame", "gsensor", "URDF frame of the IMU (any link)"),
     Param("robot.foot_joints", ["L_ANKLE_P", "R_ANKLE_P"],
           "joints whose child links are the feet (sole contact boxes, ankle compliance)"),
     Param("robot.collision_meshes", True,

@@ -215,10 +215,11 @@ class Simulator:
         mujoco.mju_quat2Mat(site_rot, self._site_quat)
         self._site_rot = site_rot.reshape(3, 3)
         self._site_identity = bool(np.allclose(self._site_quat, [1, 0, 0, 0], atol=0))
-        if self.model.site_bodyid[site] != self.model.jnt_bodyid[
-                mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, robot.model.names[1])]:
-            raise SimulatorConfigurationError(
-                "robot.imu_frame", "the IMU frame must be on the floating base body")
+        # an IMU on a link past a joint (a torso, a head) is read from MuJoCo's kinematics of
+        # the current state; on the base it is the root's pose and twist, at no cost
+        self._imu_on_base = self.model.site_bodyid[site] == self.model.jnt_bodyid[
+            mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, robot.model.names[1])]
+        self._site_velocity = np.empty(6)
         self._acc_adr = self.mj.imu_sensor_adr[2]
         self._rng = np.random.default_rng(config.seed)
         self._zero = np.zeros(self.n)
@@ -414,7 +415,16 @@ class Simulator:
         base_quat = d.qpos[self._rq + 3:self._rq + 7]
         omega = d.qvel[self._rv + 3:self._rv + 6]
         quat = np.empty(4)
-        if self._site_identity:
+        if not self._imu_on_base:
+            m, site = self.model, self.mj.imu_site
+            mujoco.mj_kinematics(m, d)  # poses and velocities of the current state (the last
+            mujoco.mj_comPos(m, d)      # step's are those it started from)
+            mujoco.mj_comVel(m, d)
+            mujoco.mju_mat2Quat(quat, d.site_xmat[site])
+            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, site,
+                                     self._site_velocity, 1)
+            gyro = self._site_velocity[:3].copy()
+        elif self._site_identity:
             quat[:] = base_quat
             gyro = omega.copy()
         else:

@@ -136,3 +136,36 @@ def test_inputs_are_validated(robot):
         est.estimate(1.0, qj, imu)
     with pytest.raises(ConfigurationError, match="estimator.yaw"):
         estimator(robot, yaw="compass")
+
+
+@pytest.mark.parametrize("source", ["contact_jacobian", "gyro"])
+def test_an_imu_on_a_moving_link_gives_the_base_through_the_joints(source):
+    """An IMU on the chest (past the three waist joints), the waist turning: the base's
+    orientation and twist are recovered from it, as from an IMU on the base.
+
+    The IMU's reading is the chest's true orientation and angular velocity (Pinocchio), so an
+    estimator that took it for the base's would be off by the waist angles (about 0.1 rad).
+    """
+    robot = RobotModel.from_parameters(imu_frame="WAIST_R_S")
+    q = true_state(robot, noise=0.0)
+    waist = [robot.joint_index(n) for n in ("WAIST_Y", "WAIST_P", "WAIST_R")]
+    q[7 + np.array(waist)] = (0.1, 0.15, -0.08)
+    v = np.zeros(robot.nv)
+    v[3:6] = (0.05, -0.1, 0.2)  # base angular velocity (local frame)
+    v[6 + np.array(waist)] = (0.4, -0.3, 0.5)
+    est = estimator(robot, base_velocity=source, yaw="imu")
+    for name, pose in anchor_poses(robot, est, q).items():
+        est.set_anchor(name, pose)
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q, v)
+    fid = robot.imu_frame_id
+    R_imu = pin.updateFramePlacement(robot.model, data, fid).rotation
+    gyro = pin.getFrameVelocity(robot.model, data, fid, pin.ReferenceFrame.LOCAL).angular
+    qd = v[6:]
+    est.estimate(-0.001, q[7:] - 0.001 * qd, ImuReading(pin.Quaternion(R_imu).coeffs(), gyro))
+    s = est.estimate(0.0, q[7:], ImuReading(pin.Quaternion(R_imu).coeffs(), gyro))
+    assert est.imu_outliers == 0  # the feet agree with it (a chest taken for the base: 9 deg)
+    np.testing.assert_allclose(np.abs(s.q[3:7] @ q[3:7]), 1.0, atol=1e-12)
+    np.testing.assert_allclose(s.q[:3], q[:3], atol=1e-9)
+    if source == "gyro":  # the gyro's angular velocity, less the waist's share of it
+        np.testing.assert_allclose(s.v[3:6], v[3:6], atol=1e-9)

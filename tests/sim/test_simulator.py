@@ -260,3 +260,40 @@ def test_physics_steps_one_by_one_equal_a_whole_period(robot, gains):
     delayed = _sim(robot, gains, actuation_delay=1)
     with pytest.raises(SimulatorError, match="actuation delay"):
         delayed.substep(q, qd)
+
+
+def test_an_imu_on_a_moving_link_reads_that_link_at_the_current_state(gains):
+    """IMU on the chest (past the waist joints), the waist swinging: orientation and gyro are
+    the chest's at the current state (MuJoCo's sensors after a forward pass, and Pinocchio's
+    kinematics of the true state), not the base's."""
+    import pinocchio as pin
+
+    from controller_pkg.robot_model import RobotModel
+
+    robot = RobotModel.from_parameters(imu_frame="WAIST_R_S")
+    sim = _sim(robot, gains)
+    q_star = sim.read_joints().position.copy()
+    q_star[robot.joint_index("WAIST_Y")] += 0.05
+    q_star[robot.joint_index("WAIST_P")] += 0.05
+    sim.set_command(q_star)
+    for _ in range(4):
+        sim.advance()
+    imu = sim.read_imu()
+    gt = sim.ground_truth()
+    mujoco.mj_forward(sim.model, sim.data)
+    q_adr, g_adr, _ = sim.mj.imu_sensor_adr
+    wxyz = sim.data.sensordata[q_adr:q_adr + 4]
+    np.testing.assert_allclose(imu.orientation_xyzw, wxyz[[1, 2, 3, 0]], atol=1e-12)
+    np.testing.assert_allclose(imu.angular_velocity, sim.data.sensordata[g_adr:g_adr + 3],
+                               atol=1e-12)
+    # Pinocchio, from the ground truth's base and joints
+    model, data = robot.model, robot.model.createData()
+    q = np.concatenate([gt.base_position, gt.base_orientation_xyzw, gt.position])
+    v = np.concatenate([gt.base_linear_velocity, gt.base_angular_velocity, gt.velocity])
+    pin.forwardKinematics(model, data, q, v)
+    R = pin.updateFramePlacement(model, data, robot.imu_frame_id).rotation
+    w = pin.getFrameVelocity(model, data, robot.imu_frame_id, pin.ReferenceFrame.LOCAL).angular
+    np.testing.assert_allclose(np.abs(pin.Quaternion(R).coeffs() @ imu.orientation_xyzw), 1.0,
+                               atol=1e-9)
+    np.testing.assert_allclose(imu.angular_velocity, w, atol=1e-6)
+    assert np.linalg.norm(w - gt.base_angular_velocity) > 0.05  # the waist does move it

@@ -146,17 +146,18 @@ class KinematicInertialEstimator(StateEstimator):
         self._data = robot.model.createData()
         self._qb = pin.neutral(robot.model)  # base at identity: leg kinematics in base frame
         self._vb = np.zeros(robot.nv)
-        self._base_imu = self._base_frame_pose(robot.imu_frame_id)
-        self._imu_rotated = not np.allclose(self._base_imu.rotation, np.eye(3))
-        self._R_bi = self._base_imu.rotation.copy()
+        imu = robot.model.frames[robot.imu_frame_id]
+        # an IMU on a link past a joint (a torso, a head) sees the base through the joints:
+        # its placement in the base frame is read from the kinematics of every sample
+        self._imu_joint = imu.parentJoint
+        self._imu_on_base = imu.parentJoint == 1
+        self._R_ji = imu.placement.rotation.copy()
+        self._R_bi = self._R_ji.copy()  # base -> IMU rotation (of the last sample if moving)
+        self._imu_rotated = not (self._imu_on_base and np.allclose(self._R_ji, np.eye(3)))
         # R_b = R_imu R_bi^T: the quaternion of R_bi^T (xyzw), applied on the right
-        qi = pin.Quaternion(self._base_imu.rotation).coeffs()
+        qi = pin.Quaternion(self._R_ji).coeffs()
         self._imu_to_base = (-float(qi[0]), -float(qi[1]), -float(qi[2]), float(qi[3]))
         self.reset()
-
-    def _base_frame_pose(self, frame_id: int) -> pin.SE3:
-        pin.framesForwardKinematics(self.robot.model, self._data, self._qb)
-        return self._data.oMf[frame_id].copy()
 
     def reset(self) -> None:
         """See :meth:`StateEstimator.reset`: anchors are placed again at the next sample."""
@@ -211,7 +212,11 @@ class KinematicInertialEstimator(StateEstimator):
             base_anchor.append((R_bj, R_bj @ a.R_ja, p_bj + R_bj @ a.p_ja, p_bj))
         # orientation: IMU (as a quaternion, xyzw floats), then yaw from the anchors
         x, y, z, w = x / norm, y / norm, z / norm, w / norm
-        if self._imu_rotated:
+        if not self._imu_on_base:
+            self._R_bi = data.oMi[self._imu_joint].rotation @ self._R_ji
+            imu_to_base = tuple(float(c) for c in pin.Quaternion(self._R_bi.T).coeffs())
+            x, y, z, w = _quat_mul((x, y, z, w), imu_to_base)
+        elif self._imu_rotated:
             x, y, z, w = _quat_mul((x, y, z, w), self._imu_to_base)
         R_b = _quat_matrix(x, y, z, w)
         anchored = [(a, ba) for a, ba in zip(active, base_anchor, strict=True)
@@ -274,6 +279,9 @@ class KinematicInertialEstimator(StateEstimator):
         nu = np.zeros(6)
         if self.base_velocity_source == "gyro":
             omega = self._R_bi @ gyro
+            if not self._imu_on_base:  # less the IMU link's rotation relative to the base
+                j = self._imu_joint
+                omega = omega - data.oMi[j].rotation @ data.v[j].angular
             for a, (R_bj, _, p_ba, _) in zip(active, base_anchor, strict=True):
                 # base-frame velocity of the anchor point: lin + omega x p + R_bj v_j(p_ja) = 0
                 vj = data.v[a.joint_id].vector
