@@ -104,8 +104,15 @@ def test_stamped_targets_and_bounds_apply_at_the_cycle_of_their_stamp(ros_contex
     assert np.count_nonzero(ctl.tasks["posture"].target != ROBOT.q_reference[7:]) == 1
 
 
+def _roll(ctl) -> float:
+    q = ctl.controller.kin.q[3:7]  # estimated base quaternion xyzw
+    return 2.0 * np.arctan2(q[0], q[3])
+
+
 def test_a_cycle_uses_the_imu_sample_of_its_own_state(ros_context, executor):
-    ctl, robot = setup(ros_context, executor)
+    from rclpy.parameter import Parameter
+
+    ctl, robot = setup(ros_context, executor, [Parameter("imu_timeout", value=1.0)])
     step(executor, robot, T0_NS, roll=0.0)
     t1 = T0_NS + PERIOD_NS
     robot.state(t1)  # the joint state first, its IMU sample (tilted) later
@@ -113,6 +120,24 @@ def test_a_cycle_uses_the_imu_sample_of_its_own_state(ros_context, executor):
     assert not answered(robot, t1), "answered before the IMU sample of its time"
     robot.imu_sample(t1, roll=0.05)
     assert spin_until(executor, lambda: answered(robot, t1), timeout=5.0)
-    q = ctl.controller.kin.q[3:7]  # estimated base quaternion xyzw
-    roll = 2.0 * np.arctan2(q[0], q[3])
-    assert abs(roll - 0.05) < 1e-6
+    assert abs(_roll(ctl) - 0.05) < 1e-6
+    assert ctl.imu_stale == 0
+
+
+def test_a_state_whose_imu_sample_does_not_come_runs_after_imu_timeout(ros_context, executor):
+    """An IMU that stops must not stall the loop: the state runs with the last sample after
+    ``imu_timeout`` (default in real time: half a period), counted as stale."""
+    import time
+
+    ctl, robot = setup(ros_context, executor)
+    step(executor, robot, T0_NS, roll=0.02)
+    assert spin_until(executor, lambda: answered(robot, T0_NS), timeout=5.0)
+    t1 = T0_NS + PERIOD_NS
+    start = time.perf_counter()
+    robot.state(t1)  # no IMU sample for it, ever
+    assert spin_until(executor, lambda: answered(robot, t1), timeout=1.0)
+    waited = time.perf_counter() - start
+    print(f"answered after {1e3 * waited:.1f} ms without its IMU sample")
+    assert ctl.imu_stale == 1
+    assert abs(_roll(ctl) - 0.02) < 1e-6  # the last sample's tilt
+    assert waited >= 0.5 * PERIOD_NS * 1e-9

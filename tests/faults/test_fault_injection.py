@@ -183,6 +183,34 @@ def test_imu_reports_a_tilt_that_is_not_there(ros_context, executor, degrees):
               f"{s.measurement_outliers} outliers")
 
 
+@pytest.mark.parametrize(("mode", "periods"), [("lockstep", 20), ("realtime", 200)])
+def test_imu_that_stops_does_not_stall_the_loop(ros_context, executor, mode, periods):
+    """The IMU stops publishing (a dead driver) while the joint states go on: each state waits
+    for its sample at most ``imu_timeout`` (0.1 s in lockstep, half a period in real time),
+    then runs with the last one, counted; the loop keeps going and the robot up. (Before, a
+    lockstep loop stopped for good: the simulator waited for the answer to a state that
+    waited for its IMU sample.)"""
+    loop, wire = start(ros_context, executor,
+                       sim_params=None if mode == "lockstep" else {"mode": mode})
+    node = loop.sim
+    publish = node._pub_imu.publish
+    t0 = node.steps + 10
+    node._pub_imu.publish = lambda m: None if t0 <= node.steps < t0 + periods else publish(m)
+    before = status(loop).imu_stale
+    assert loop.run_for(0.1 + periods * DT + 0.5, timeout=30.0)
+    s = status(loop)
+    stale = s.imu_stale - before
+    print(f"{mode}: {stale} cycles with a stale IMU sample of {periods} without one")
+    # every state of the gap in lockstep (before: none, the loop stalled); in real time a
+    # loaded machine makes the loop skip states (87-156 of 200 cycles ran in three runs at a
+    # load of 3), each one that ran is counted
+    assert stale >= (0.9 * periods if mode == "lockstep" else 1)
+    if mode == "lockstep":  # (in real time a loaded machine can run a cycle out of budget)
+        assert s.qp_status == ControllerStatus.QP_SOLVED
+    wire.check_commands()
+    assert_up(loop, "IMU stops", f"{mode}, {periods * DT:g} s", f"{stale} stale cycles")
+
+
 @pytest.mark.parametrize("field", ["orientation", "angular_velocity"])
 @pytest.mark.parametrize("value", [np.nan, np.inf])
 def test_imu_non_finite_samples_are_refused_and_held(ros_context, executor, field, value):

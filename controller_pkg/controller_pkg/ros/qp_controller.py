@@ -75,7 +75,8 @@ DEFAULT_TASKS = {
 NODE_PARAMETERS = ("robot.urdf_path", "robot.package_dirs", "robot.locked_joints",
                    "robot.imu_frame", "robot.reference_posture.joints",
                    "robot.reference_posture.positions", "targets.max_distance",
-                   "publish_constraints", "sync_imu", "log_throttle", "command_interface",
+                   "publish_constraints", "sync_imu", "imu_timeout", "log_throttle",
+                   "command_interface",
                    "forward_command.topic", "forward_command.joints", "imu_topic",
                    "tf.rate", "tf.frame_prefix", "markers.rate", "lockstep")
 
@@ -118,6 +119,12 @@ class QpControllerNode(Node):
         self.imu_stamp = None  # (sec, nanosec) of self.imu
         self.pending = None  # a joint state waiting for its IMU sample
         self.imu_stale = 0  # cycles run with an IMU sample older than their state
+        # an IMU that stops (a dead driver, a lost link) must not stall the loop: a state
+        # waits for its sample this long at most (a timer armed while one is pending)
+        timeout = self.get_parameter("imu_timeout").value or (
+            0.1 if self.get_parameter("lockstep").value else 0.5 * self.dt)
+        self._imu_wait = self.create_timer(timeout, self._on_imu_timeout)
+        self._imu_wait.cancel()
         self.schedule = EventSchedule()
         self.faults = FaultLog(self.options["log_throttle"])
         self.resets = 0
@@ -211,6 +218,10 @@ class QpControllerNode(Node):
             "run each cycle with the first IMU sample not older than its joint state (a "
             "reproducible lockstep run); false: with the latest sample (an IMU slower than the "
             "joint states)", read_only=False))
+        self.declare_parameter("imu_timeout", 0.0, desc(
+            "wall time a joint state waits for its IMU sample (sync_imu) before its cycle runs "
+            "with the latest one, counted as imu_stale [s]; 0: half a period in real time, "
+            "0.1 s in lockstep (within the simulator's lockstep.timeout)", 0.0, 1.0))
         self.declare_parameter("command_interface", "joint_commands", desc(
             f"where commands go: {' or '.join(INTERFACES)} (a ros2_control "
             "forward_command_controller: Float64MultiArray of q* on forward_command.topic)"))
@@ -342,7 +353,20 @@ class QpControllerNode(Node):
         pending = self.pending
         if pending is not None and self.imu_stamp >= _key(pending):
             self.pending = None
+            self._imu_wait.cancel()
             self._cycle(pending)
+
+    def _on_imu_timeout(self):
+        """The IMU sample of the pending state did not come in time: run it with the last."""
+        self._imu_wait.cancel()
+        pending, self.pending = self.pending, None
+        if pending is None:
+            return
+        self.imu_stale += 1
+        self._warn(f"no /imu sample for the joint state of t = {_ns(_key(pending)) * 1e-9:.3f} s "
+                   f"within {self._imu_wait.timer_period_ns * 1e-9:g} s: its cycle runs with "
+                   "the last one", "imu_late")
+        self._cycle(pending)
 
     def _subscribe_target(self, name: str, task):
         topic = f"/controller/targets/{name}"
@@ -474,6 +498,7 @@ class QpControllerNode(Node):
             self._cycle(pending)
         if self.options["sync_imu"] and (self.imu_stamp is None or self.imu_stamp < key):
             self.pending = msg  # answered when its IMU sample comes (or with the next state)
+            self._imu_wait.reset()
             return
         self._cycle(msg)
 
