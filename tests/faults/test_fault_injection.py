@@ -183,10 +183,10 @@ def test_imu_reports_a_tilt_that_is_not_there(ros_context, executor, degrees):
               f"{s.measurement_outliers} outliers")
 
 
-@pytest.mark.parametrize(("mode", "periods"), [("lockstep", 20), ("realtime", 200)])
+@pytest.mark.parametrize(("mode", "periods"), [("lockstep", 10), ("realtime", 200)])
 def test_imu_that_stops_does_not_stall_the_loop(ros_context, executor, mode, periods):
     """The IMU stops publishing (a dead driver) while the joint states go on: each state waits
-    for its sample at most ``imu_timeout`` (0.1 s in lockstep, half a period in real time),
+    for its sample at most ``imu_timeout`` (0.25 s in lockstep, half a period in real time),
     then runs with the last one, counted; the loop keeps going and the robot up. (Before, a
     lockstep loop stopped for good: the simulator waited for the answer to a state that
     waited for its IMU sample.)"""

@@ -122,7 +122,7 @@ class QpControllerNode(Node):
         # an IMU that stops (a dead driver, a lost link) must not stall the loop: a state
         # waits for its sample this long at most (a timer armed while one is pending)
         timeout = self.get_parameter("imu_timeout").value or (
-            0.1 if self.get_parameter("lockstep").value else 0.5 * self.dt)
+            0.25 if self.get_parameter("lockstep").value else 0.5 * self.dt)
         self._imu_wait = self.create_timer(timeout, self._on_imu_timeout)
         self._imu_wait.cancel()
         self.schedule = EventSchedule()
@@ -221,7 +221,7 @@ class QpControllerNode(Node):
         self.declare_parameter("imu_timeout", 0.0, desc(
             "wall time a joint state waits for its IMU sample (sync_imu) before its cycle runs "
             "with the latest one, counted as imu_stale [s]; 0: half a period in real time, "
-            "0.1 s in lockstep (within the simulator's lockstep.timeout)", 0.0, 1.0))
+            "0.25 s in lockstep (half the simulator's default lockstep.timeout)", 0.0, 1.0))
         self.declare_parameter("command_interface", "joint_commands", desc(
             f"where commands go: {' or '.join(INTERFACES)} (a ros2_control "
             "forward_command_controller: Float64MultiArray of q* on forward_command.topic)"))
