@@ -129,6 +129,12 @@ def test_stamp_monitor_repeats_restarts_and_rejects_stray_future_stamps():
     assert mon.classify(202 * 5 * ms) == V.NEW  # ... does not lock out the normal ones
     assert mon.classify(100 * 5 * ms) == V.RESTART  # the clock went back
     assert mon.classify(101 * 5 * ms) == V.NEW
+    # an old message (reordered, delivered late) is rejected, the clock goes on
+    assert [mon.classify(t * 5 * ms) for t in (102, 103, 101, 104)] == [
+        V.NEW, V.NEW, V.STALE, V.NEW]
+    # back by less than `stale` (a restart just after the start): three regular states make it
+    assert [mon.classify(t * 5 * ms) for t in (95, 96, 97, 98)] == [
+        V.STALE, V.STALE, V.RESTART, V.NEW]
     far = [10**6 * ms + k * 5 * ms for k in range(3)]
     assert [mon.classify(t) for t in far] == [V.REJECT, V.REJECT, V.RESTART]
     assert mon.last == far[-1]

@@ -254,6 +254,28 @@ def test_joint_states_stamped_far_in_the_future_do_not_lock_the_controller(ros_c
     assert_up(loop, "stamps", "one state 1000 s ahead", "rejected, control continued")
 
 
+def test_an_old_joint_state_replayed_is_rejected_not_taken_for_a_restart(ros_context,
+                                                                         executor):
+    """A state 20 ms old (delivered late, reordered, replayed) arrives among the regular ones:
+    rejected and counted; the controller is not re-initialised (which would drop its scheduled
+    inputs and re-anchor its estimate)."""
+    loop, wire = start(ros_context, executor)
+    pub = matched_publisher(loop, executor, JointState, "/joint_states")
+    t_old = loop.sim.sim.time_ns - 20_000_000
+    msg = JointState(name=list(loop.sim.joint_names),
+                     position=list(loop.sim.sim.read_joints().position))
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_old, 1_000_000_000)
+    before = status(loop)
+    pub.publish(msg)
+    assert loop.run_for(0.5)
+    s = status(loop)
+    assert s.resets == before.resets
+    assert s.rejected_inputs >= before.rejected_inputs + 1
+    assert s.cycle_count >= before.cycle_count + 80
+    wire.check_commands()
+    assert_up(loop, "stamps", "one state 20 ms old", "rejected, no re-initialisation")
+
+
 def test_sim_reset_with_the_arm_moved_reinitialises_without_a_jump(ros_context, executor):
     loop, wire = start(ros_context, executor)
     pub = matched_publisher(loop, executor, JointState, "/controller/targets/posture")

@@ -489,6 +489,11 @@ class QpControllerNode(Node):
                        f"{self.stamps.jump * 1e-9:g} s after the last state "
                        f"({self.stamps.last * 1e-9:.3f} s)", "stamp")
             return
+        if verdict is StampVerdict.STALE:
+            self._warn(f"joint_states rejected: stamp {_ns(key) * 1e-9:.3f} s is before the "
+                       f"last state ({self.stamps.last * 1e-9:.3f} s): an old or reordered "
+                       "message", "stamp")
+            return
         if verdict is StampVerdict.RESTART:
             self._restart(previous, key)
         if self.pending is not None:
