@@ -31,7 +31,7 @@ bench-peers: setup
 # and outcomes.
 faults: setup
 	@bash -c 'set -o pipefail; unset ROS_DOMAIN_ID; source ros_ws/env.sh && python -m pytest \
-	  tests/faults -q -s -p no:cacheprovider 2>&1 | grep -E "^\||passed|failed|error"'
+	  tests/faults -q -s -rf -p no:cacheprovider 2>&1 | grep -E "^\||^FAILED|passed|failed|error"'
 
 # The other robots' results tables (Unitree G1, PAL's Talos: every scenarios/<robot> file with
 # each formulation, lockstep, in-process); runs under runs/robots/<robot>/, each table printed
