@@ -45,6 +45,16 @@
           <initialPeersList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
           </initialPeersList>
+          <!-- 30 announcements 100 ms apart (Fast DDS: 5): nodes started at once create their
+               participants up to 2 s apart (imports, models); with 5, a participant's announcements
+               could all go out before the others listened, and it was found at its next lease
+               announcement, 3 s later (run_scenario waited 2-2.5 s for the graph) -->
+          <discovery_config>
+            <initialAnnouncements>
+              <count>30</count>
+              <period><nanosec>100000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
         </builtin>
       </rtps>
     </participant>

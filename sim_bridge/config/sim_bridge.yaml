@@ -31,6 +31,8 @@ sim_bridge:
     physics.integrator: "implicitfast"
     # lockstep: advance when the command answering the last state arrives; realtime: paced by the wall clock; one of lockstep, realtime
     mode: "lockstep"
+    # start paused: state 0 is published at the first resume (sim/pause false), so a runner can start every node at once and arm its recorder and timeline first
+    start_paused: false
     # wall time to wait for a command in lockstep before holding the last one and counting a missed deadline [s]; 0: wait forever; range [0.0, 60.0]
     lockstep.timeout: 0.5
     # lockstep: before any command arrived, re-publish state 0 instead of timing out

@@ -97,11 +97,21 @@ class Driver:
         self.controller_seen = False
         self.answered = False
         self.paused = False
+        self._start_pending = False
         self.last_publish = clock()
 
     # ------------------------------------------------------------------ interface
-    def start(self) -> None:
-        """Publish state 0 (the simulator is reset and settled)."""
+    def start(self, paused: bool = False) -> None:
+        """Publish state 0 (the simulator is reset and settled); ``paused``: at the first resume.
+
+        Started paused, nothing is published and no deadline runs until :meth:`set_paused`
+        (False), so every node of a run can start at once while the recorder matches them.
+        """
+        self.paused = self._start_pending = bool(paused)
+        if not paused:
+            self._start()
+
+    def _start(self) -> None:
         self.publish()
 
     def submit(self, command: TimedCommand) -> None:
@@ -120,8 +130,11 @@ class Driver:
         return f"reset to the initial posture; state 0 at t={self.sim.time:.3f} s"
 
     def set_paused(self, paused: bool) -> None:
-        """Pause (True) or resume (False) the simulation."""
+        """Pause (True) or resume (False); the first resume of a paused start publishes state 0."""
         self.paused = bool(paused)
+        if not self.paused and self._start_pending:
+            self._start_pending = False
+            self._start()
 
     # ------------------------------------------------------------------ shared steps
     def accept(self, command: TimedCommand) -> GuardedCommand | None:

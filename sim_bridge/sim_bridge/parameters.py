@@ -94,6 +94,9 @@ PARAMETERS: tuple[Param, ...] = (
           "armature to dominate light links)", choices=("implicitfast", "euler")),
     Param("mode", "lockstep", "lockstep: advance when the command answering the last state "
           "arrives; realtime: paced by the wall clock", choices=("lockstep", "realtime")),
+    Param("start_paused", False, "start paused: state 0 is published at the first resume "
+          "(sim/pause false), so a runner can start every node at once and arm its recorder "
+          "and timeline first"),
     Param("lockstep.timeout", 0.5, "wall time to wait for a command in lockstep before "
           "holding the last one and counting a missed deadline [s]; 0: wait forever",
           0.0, 60.0),

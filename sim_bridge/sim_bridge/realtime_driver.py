@@ -90,10 +90,10 @@ class RealtimeDriver(Driver):
         self._reached = False
 
     # ------------------------------------------------------------------ interface
-    def start(self) -> None:
+    def _start(self) -> None:
         """Publish state 0 and start the schedule: command 0 is due one period later."""
         self.pacer.start(self.clock())
-        super().start()
+        super()._start()
 
     def submit(self, command: TimedCommand) -> None:
         """Queue a received command and wake the pacing loop (any thread)."""

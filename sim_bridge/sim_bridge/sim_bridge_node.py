@@ -206,7 +206,7 @@ class SimBridgeNode(Node):
             f"{p['mode']}{f' ({pacing} pacing)' if pacing else ''} at "
             f"{p['control_rate']:g} Hz (physics {p['physics_rate']:g} Hz); "
             f"state 0 at t={self.sim.time:.3f} s")
-        self.driver.start()
+        self.driver.start(paused=p["start_paused"])
         if pacing == "thread":
             self._thread = threading.Thread(
                 target=self.driver.run, args=(self._stop, self._lock, self._on_pacing_error),

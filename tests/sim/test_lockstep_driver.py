@@ -21,7 +21,7 @@ class Clock:
         return self.t
 
 
-def _rig(robot, gains, timeout=0.5):
+def _rig(robot, gains, timeout=0.5, paused=False):
     from controller_pkg.robot_model import JVRC1_HALF_SITTING
 
     kp, kv, arm = gains
@@ -31,7 +31,7 @@ def _rig(robot, gains, timeout=0.5):
     driver = LockstepDriver(sim, lambda: log.append(("state", sim.time_ns)),
                             lambda: log.append(("again", sim.time_ns)), clock, timeout,
                             on_event=lambda kind, text: log.append((kind, text)))
-    driver.start()
+    driver.start(paused=paused)
     return driver, sim, clock, log
 
 
@@ -77,6 +77,20 @@ def test_an_answer_while_paused_advances_on_resume(robot, gains):
     assert driver.counters.steps == 0 and driver.counters.missed_deadlines == 0
     driver.set_paused(False)
     assert driver.counters.steps == 1
+
+
+def test_a_paused_start_publishes_state_0_at_the_first_resume_only(robot, gains):
+    driver, sim, clock, log = _rig(robot, gains, paused=True)
+    clock.t += 5.0
+    driver.poll(clock.t)  # no re-publication, no deadline while paused
+    assert log == [] and driver.paused
+    driver.set_paused(False)
+    assert log == [("state", 1_000_000_000)]
+    driver.set_paused(True)
+    driver.set_paused(False)  # a later resume publishes nothing new
+    assert log == [("state", 1_000_000_000)]
+    driver.submit(_cmd(sim, sim.time_ns))
+    assert driver.counters.steps == 1 and log[-1] == ("state", 1_005_000_000)
 
 
 def test_the_report_counts_and_warns_for_one_window(robot, gains):

@@ -34,7 +34,7 @@ class Rig:
     """A driver on a fake clock, recording publications and the servo reference of each
     physics step."""
 
-    def __init__(self, robot, gains, sim_kwargs=None, **kwargs):
+    def __init__(self, robot, gains, sim_kwargs=None, paused=False, **kwargs):
         self.sim = _sim(robot, gains, **(sim_kwargs or {}))
         self.clock = Clock(T0)
         self.published = []  # (state index, stamp ns, wall time)
@@ -55,7 +55,7 @@ class Rig:
         self.driver = RealtimeDriver(
             sim, lambda: self.published.append((sim.step_count, sim.time_ns, self.clock.t)),
             self.clock, **kwargs)
-        self.driver.start()
+        self.driver.start(paused=paused)
 
     def deadline(self, k):
         """Wall time command k is due (the schedule, not the driver's view of it)."""
@@ -272,6 +272,20 @@ def test_no_wait_before_a_controller_or_with_an_actuation_delay(robot, gains):
     delayed.answer(delayed.sim.q_initial, at=T0 + 0.001)
     delayed.run_to(delayed.deadline(5))
     assert delayed.steps == [] and delayed.driver.counters.missed_deadlines == 5
+
+
+def test_a_paused_start_starts_the_schedule_at_the_first_resume(robot, gains):
+    rig = Rig(robot, gains, paused=True)
+    rig.run_to(T0 + 1.0)
+    assert rig.published == [] and rig.driver.counters.steps == 0
+    rig.driver.set_paused(False)
+    resumed = rig.clock.t
+    assert rig.published == [(0, 1_000_000_000, resumed)]
+    for k in range(20):
+        rig.answer(rig.sim.q_initial, at=resumed + k * T + 0.002)
+    rig.run_to(resumed + 20 * T)
+    # the schedule starts at the resume: nothing of the paused second is a missed deadline
+    assert rig.driver.counters.steps == 20 and rig.driver.counters.missed_deadlines == 0
 
 
 def test_pause_and_reset(robot, gains):

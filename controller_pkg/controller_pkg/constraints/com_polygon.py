@@ -3,7 +3,6 @@
 from collections.abc import Mapping
 
 import numpy as np
-from scipy.optimize import linprog
 
 from controller_pkg.constraints.acceleration_capacity import AccelerationCapacity
 from controller_pkg.constraints.bound import Bound
@@ -27,6 +26,8 @@ def common_depth(normals: np.ndarray, offsets: np.ndarray) -> float:
     Negative: no point of the plane is inside every half-plane n_k^T p >= b_k (a linear
     program; capped at 1 m for an unbounded set).
     """
+    from scipy.optimize import linprog  # here: only a bound check needs it (0.4 s to import)
+
     A = np.hstack([-np.asarray(normals, float), np.ones((len(offsets), 1))])
     res = linprog([0.0, 0.0, -1.0], A_ub=A, b_ub=-np.asarray(offsets, float),
                   bounds=[(None, None), (None, None), (None, 1.0)], method="highs")

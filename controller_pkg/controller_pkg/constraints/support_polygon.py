@@ -1,7 +1,6 @@
 """Balance: the CoM inside the support polygon of the feet in contact (a ComPolygon of them)."""
 
 import numpy as np
-from scipy.spatial import ConvexHull
 
 from controller_pkg.constraints.bound import Bound
 from controller_pkg.constraints.com_polygon import BOUND_LIMITS, ComPolygon
@@ -13,6 +12,8 @@ from controller_pkg.robot_model import RobotModel
 
 def support_hull(contacts, kin: KinematicsState) -> np.ndarray:
     """Ground-plane hull of the contacts' sole corners at ``kin``, counter-clockwise, (k, 2)."""
+    from scipy.spatial import ConvexHull  # here: nodes without balance rows skip its import
+
     points = sole_corners(contacts, kin)[:, :2]
     return points[ConvexHull(points).vertices]
 

@@ -37,7 +37,6 @@ from constraint_msgs.msg import BoundCommand, ControllerStatus
 from controller_pkg.errors import ConfigurationError
 from controller_pkg.qp.proxsuite_build import REPRODUCIBLE_ENV
 from controller_pkg.ros.executors import make_executor
-from controller_pkg.ros.mcap_recorder import recorder_subscribed
 from controller_pkg.ros.process_priority import DEFAULT_PRIORITY, make_realtime
 from controller_pkg.ros.stop_signals import StopSignals
 from controller_pkg.scenario import Scenario, load_scenario, node_parameters
@@ -52,8 +51,11 @@ DIAGNOSTICS_WAIT = 2.5
 
 #: Topics the recorder must be subscribed to before control starts (nothing is lost).
 SIM_TOPICS = ("/joint_states", "/imu", "/sim/ground_truth/base", "/sim/ground_truth/joints")
+#: Topics whose publishers (simulator and controller) the recorder's readers must have matched
+#: before state 0 is published, whatever the runner's own view of the graph is yet.
+LOOP_TOPICS = (*SIM_TOPICS, "/clock", "/joint_commands", "/controller/status")
 
-#: What a run records from state 0 on (the recorder subscribes before their publishers exist).
+#: What a run records from state 0 on (the recorder matched their publishers before state 0).
 RECORDED_TOPICS = {
     "/clock": "rosgraph_msgs/msg/Clock",
     "/joint_states": "sensor_msgs/msg/JointState",
@@ -204,11 +206,13 @@ def set_paused(executor, player: TimelinePlayer, paused: bool, timeout: float = 
     _wait_for(executor, future.done, timeout, "the /sim/pause answer")
 
 
-def wait_for_matches(executor, player: TimelinePlayer, topics, timeout: float = 30.0):
+def wait_for_matches(executor, player: TimelinePlayer, topics, timeout: float = 30.0,
+                     required=(), stop=None):
     """Until the recorder's subscription on every topic with a publisher has matched one.
 
     Asks ``/mcap_recorder/matched`` (JSON: topic -> matched publishers); topics that nobody
-    publishes yet (a target topic of a later event) are not waited for.
+    publishes yet (a target topic of a later event) are not waited for, but the ``required``
+    ones are, whether or not this node has discovered their publishers yet.
     """
     import json
 
@@ -221,10 +225,12 @@ def wait_for_matches(executor, player: TimelinePlayer, topics, timeout: float = 
         future = client.call_async(Trigger.Request())
         _wait_for(executor, future.done, timeout, "the recorder's matched answer")
         matched = json.loads(future.result().message or "{}")
-        missing = [t for t in topics if player.count_publishers(t) > 0
+        missing = [t for t in topics if (t in required or player.count_publishers(t) > 0)
                    and matched.get(t, 0) < 1]
         if not missing:
             break
+        if stop:
+            raise Interrupted(stop.name)
         if time.monotonic() > deadline:
             raise TimeoutError(f"the recorder did not match the publishers of {missing}")
         executor.spin_once(timeout_sec=0.02)
@@ -264,6 +270,7 @@ def prepare_output(scenario: Scenario, out: Path, force: bool = False) -> dict:
     (out / "scenario.yaml").write_text(yaml.safe_dump(scenario.to_dict(), sort_keys=False))
     sim = dict(scenario.sim)
     sim.setdefault("mode", "lockstep")
+    sim.setdefault("start_paused", True)  # state 0 at the runner's resume (run_processes)
     sim.setdefault("settle_time", STATE0_TIME)
     if float(sim["settle_time"]) != STATE0_TIME:
         raise ConfigurationError("sim.settle_time", f"scenarios start control at "
@@ -378,11 +385,15 @@ def _start(cmd: list[str], log: Path, lockstep: bool) -> subprocess.Popen:
         return subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=env)
 
 
-def _stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout: float = 20.0):
-    if proc.poll() is None:
-        proc.send_signal(sig)
+def _stop(procs: list[subprocess.Popen], timeout: float = 30.0):
+    """SIGINT to every process at once, then wait for each (killed after ``timeout`` [s])."""
+    running = [p for p in procs if p.poll() is None]
+    for proc in running:
+        proc.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + timeout
+    for proc in running:
         try:
-            proc.wait(timeout=timeout)
+            proc.wait(timeout=max(deadline - time.monotonic(), 0.1))
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
@@ -427,8 +438,12 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None,
     executor = make_executor("events", player.context)
     executor.add_node(player)
     try:
+        # All at once: the simulator starts paused (start_paused), so nothing of the loop is
+        # published before the recorder matched every publisher and the timeline is armed.
         procs["mcap_recorder"] = _start(cmd("mcap_recorder", "mcap_recorder"),
                                         logs / "mcap_recorder.log", lockstep)
+        start_loop_process("sim_bridge")
+        start_loop_process("qp_controller")
 
         def check_alive():
             for name, p in procs.items():
@@ -436,37 +451,27 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None,
                     raise RuntimeError(f"{name} exited with code {p.returncode}; see "
                                        f"{logs / (name + '.log')}")
 
-        topics = list(recorded_topics(scenario))
-        # the recorder first, subscribed to every topic, then the publishers
-        _wait_for(executor, lambda: check_alive() or recorder_subscribed(player, topics), 60.0,
-                  "mcap_recorder's subscriptions", stop=stop)
-        start_loop_process("sim_bridge")
-        set_paused(executor, player, True)
-        start_loop_process("qp_controller")
-        t0 = time.monotonic()
-
         def running():
             check_alive()
             return player.done
 
+        topics = list(recorded_topics(scenario))
         _wait_for(executor, lambda: player.ready() or running(), 60.0, "the controller",
                   stop=stop)
         # the recorder's readers must have matched every writer, or the first messages of a
-        # late publisher (the controller's) are lost
-        wait_for_matches(executor, player, topics)
+        # publisher are lost
+        wait_for_matches(executor, player, topics, 60.0, LOOP_TOPICS, stop)
         player.arm()
+        t0 = time.monotonic()
         set_paused(executor, player, False)
         _wait_for(executor, running, timeout or 60.0 + 20.0 * scenario.duration,
                   "the end of the scenario", player, t0, stop)
         _progress(player, t0, final=True)
+        # the loop stops first, so the recorder drains an idle graph and every node stops at once
+        set_paused(executor, player, True)
         finish_timeline(executor, player, out)
     finally:
-        # The recorder first, cleanly (it finishes the file on SIGINT), then the others.
-        if "mcap_recorder" in procs:
-            _stop(procs["mcap_recorder"], signal.SIGINT, 30.0)
-        for name in ("qp_controller", "sim_bridge"):
-            if name in procs:
-                _stop(procs[name], signal.SIGINT, 10.0)
+        _stop(list(procs.values()))
         player.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown()
