@@ -20,11 +20,14 @@ NAME="$(basename "$SCENARIO" .yaml)"
 echo "[demo] $SCENARIO with adaptive_gains, velocity_damper, viability (ROS_DOMAIN_ID=$ROS_DOMAIN_ID, loopback DDS)"
 runs=()
 formulations=(adaptive_gains velocity_damper viability)
-t0=$(date +%s.%N)
 for formulation in "${formulations[@]}"; do
-  run_scenario "$SCENARIO" --formulation "$formulation" --out "$OUT/${NAME}_$formulation" --force --no-analysis
   runs+=("$OUT/${NAME}_$formulation")
 done
+t0=$(date +%s.%N)
+# one run per formulation, each with its own nodes, the next run's nodes starting during the
+# current one (run_scenario --formulation a,b,c)
+run_scenario "$SCENARIO" --formulation "$(IFS=,; echo "${formulations[*]}")" \
+  --out "$OUT/${NAME}_{formulation}" --force --no-analysis
 t1=$(date +%s.%N)
 analyze "${runs[@]}" --out "$OUT" --video --video-size "${DEMO_VIDEO_SIZE:-640x480}"
 t2=$(date +%s.%N)

@@ -1,4 +1,5 @@
-"""A lockstep scenario run is reproducible: two runs give the same ground truth.
+"""A lockstep scenario run is reproducible: two runs give the same ground truth, also when one
+of them starts while another run plays (``run_sequence``, as ``make demo`` runs).
 
 Both runs start sim_bridge, qp_controller and mcap_recorder as processes (the real thing: a
 timeline event applied one state late, or an IMU sample paired with the wrong state, moves the
@@ -18,7 +19,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from controller_pkg.recording import BagReader
-from controller_pkg.ros.scenario_runner import run_processes
+from controller_pkg.ros.scenario_runner import run_processes, run_sequence
 from controller_pkg.scenario import load_scenario
 
 TOPIC = "/sim/ground_truth/joints"
@@ -37,14 +38,17 @@ def test_two_lockstep_runs_give_the_same_ground_truth(tmp_path):
     scenario = load_scenario("scenarios/iva_collision.yaml", "adaptive_gains")
     # the shoulder event at 0.5 s, then 1 s of motion into the constraint's margin
     scenario = dataclasses.replace(scenario, duration=1.5)
-    bags = [run_processes(scenario, tmp_path / f"run{k}") for k in range(2)]
-    for bag in bags:  # the recorder subscribed first: the controller's answers from state 0
+    other = dataclasses.replace(load_scenario("scenarios/iva_collision.yaml", "viability"),
+                                duration=1.5)
+    # the second run's nodes start while another run plays (run_scenario --formulation a,b)
+    bags = [run_processes(scenario, tmp_path / "run0"),
+            run_sequence([(other, tmp_path / "other"), (scenario, tmp_path / "run1")])[1]]
+    for bag in bags:  # the recorder matched every publisher first: all from state 0
         assert min(by_stamp(bag, "/joint_commands")) == (1, 0)
+        assert min(by_stamp(bag)) == (1, 0)
     a, b = (by_stamp(bag) for bag in bags)
     common = sorted(a.keys() & b.keys())
-    # every state from state 1 to the end is in both bags (sim_bridge publishes the ground
-    # truth of state 0 once, at start, possibly before the recorder's reader matched)
-    assert common[0] <= (1, 5_000_000) and len(common) >= round(scenario.duration / 0.005)
+    assert len(common) >= round(scenario.duration / 0.005)
     worst = max(float(np.abs(a[k] - b[k]).max()) for k in common)
     print(f"{len(common)} states in both runs, largest difference {worst:.3g} rad")
     assert worst == 0.0

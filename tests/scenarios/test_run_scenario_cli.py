@@ -1,4 +1,5 @@
-"""run_scenario's command line: a non-empty --out is refused unless --force, and a run whose
+"""run_scenario's command line: a non-empty --out is refused unless --force, several formulations
+need {formulation} in --out (each run its own ROS domain), and a run whose
 timeline the controller rejected exits non-zero, naming the rejection."""
 
 import json
@@ -6,7 +7,7 @@ import json
 import pytest
 import yaml
 
-from controller_pkg.ros.scenario_runner import EXIT_REJECTED, EXIT_USAGE, main
+from controller_pkg.ros.scenario_runner import EXIT_REJECTED, EXIT_USAGE, main, sequence_domains
 
 
 def scenario_file(tmp_path, posture):
@@ -51,3 +52,15 @@ def test_exit_code_tells_whether_the_controller_rejected_an_event(tmp_path, capf
     else:
         assert code == 0, err
         assert report["rejected_inputs"] == 0 and not report["last_error"]
+
+
+def test_several_formulations_need_a_formulation_in_out_and_distinct_domains(tmp_path, capfd):
+    code = main(["scenarios/iva_collision.yaml", "--formulation", "adaptive_gains,viability",
+                 "--out", str(tmp_path / "run")])
+    assert code == EXIT_USAGE and "{formulation}" in capfd.readouterr().err
+    assert not (tmp_path / "run").exists()
+    for base in (1, 57, 100, 101, 200):
+        domains = sequence_domains(base, 5)
+        lo = 1 if base <= 100 else 101
+        assert domains[0] == base and len(set(domains)) == 5
+        assert all(lo <= d <= lo + 99 for d in domains)

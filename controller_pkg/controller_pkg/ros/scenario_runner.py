@@ -377,26 +377,135 @@ def run_in_process(scenario: Scenario, out: Path, timeout: float | None = None,
     return out / "bag"
 
 
-def _start(cmd: list[str], log: Path, lockstep: bool) -> subprocess.Popen:
-    env = os.environ.copy()
+def _start(cmd: list[str], log: Path, lockstep: bool, domain_id: int) -> subprocess.Popen:
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain_id)}
     if lockstep:  # reruns bit-identical (controller_pkg.qp.proxsuite_build)
         env.setdefault(REPRODUCIBLE_ENV, "1")
     with open(log, "w") as f:
         return subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=env)
 
 
-def _stop(procs: list[subprocess.Popen], timeout: float = 30.0):
-    """SIGINT to every process at once, then wait for each (killed after ``timeout`` [s])."""
-    running = [p for p in procs if p.poll() is None]
-    for proc in running:
-        proc.send_signal(signal.SIGINT)
-    deadline = time.monotonic() + timeout
-    for proc in running:
+class ProcessRun:
+    """One run: sim_bridge, qp_controller and mcap_recorder as processes, and the player.
+
+    Everything of the run is in ROS domain ``domain_id``, so the nodes of the next run can
+    start while this one plays (:func:`run_sequence`). :meth:`launch` starts the nodes at once
+    (the simulator paused: ``start_paused``); :meth:`play` arms the timeline once the recorder
+    matched every publisher, resumes the simulator and returns at the scenario's end with the
+    loop paused again (the recorder then drains an idle graph); :meth:`stop` sends SIGINT to
+    the nodes, :meth:`close` waits for them.
+
+    Args:
+        scenario: the scenario.
+        out: the run folder (prepared here: refused if not empty unless ``force``).
+        force: replace the contents of a non-empty ``out``.
+        priority: SCHED_FIFO priority of sim_bridge and qp_controller
+            (:mod:`controller_pkg.ros.process_priority`); 0: normal scheduling; None: the
+            default in real time, 0 in lockstep.
+        domain_id: the run's ROS_DOMAIN_ID (None: this process's).
+        stop: the stop flag (SIGINT/SIGTERM) checked while waiting.
+    """
+
+    def __init__(self, scenario: Scenario, out: Path, force: bool = False,
+                 priority: int | None = None, domain_id: int | None = None,
+                 stop: StopSignals | None = None):
+        self.scenario, self.out, self.stop_flag = scenario, out, stop
+        self.lockstep = scenario.sim.get("mode", "lockstep") != "realtime"
+        default = 0 if self.lockstep else DEFAULT_PRIORITY
+        self.priority = default if priority is None else priority
+        self.domain_id = int(os.environ.get("ROS_DOMAIN_ID", "0")) if domain_id is None \
+            else domain_id
+        self.files = prepare_output(scenario, out, force)["files"]
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.context = self.player = self.executor = None
+
+    def _cmd(self, exe: str) -> list[str]:
+        path = shutil.which(exe)
+        if path is None:
+            raise FileNotFoundError(f"{exe} is not on PATH: source ros_ws/env.sh first")
+        return [path, "--ros-args", "--params-file", str(self.files[exe])]
+
+    def launch(self) -> None:
+        """Start the nodes (returns at once)."""
+        for name in ("mcap_recorder", "sim_bridge", "qp_controller"):
+            self.procs[name] = _start(self._cmd(name), self.out / "logs" / f"{name}.log",
+                                      self.lockstep, self.domain_id)
+            refused = make_realtime(self.procs[name].pid, self.priority) \
+                if self.priority and name != "mcap_recorder" else ""
+            if refused:
+                print(f"[run_scenario] {name}: {refused}; it runs at normal priority",
+                      file=sys.stderr)
+
+    def _running(self) -> bool:
+        for name, p in self.procs.items():
+            if p.poll() is not None:
+                raise RuntimeError(f"{name} exited with code {p.returncode}; see "
+                                   f"{self.out / 'logs' / (name + '.log')}")
+        return self.player.done
+
+    def play(self, timeout: float | None = None, on_started=None) -> None:
+        """Play the timeline to the scenario's end (see the class).
+
+        Args:
+            timeout: wall time allowed in [s] (None: from the scenario's duration).
+            on_started: called once the loop runs (the next run's launch).
+        """
+        # the player is made here, not at launch: rcl's /rosout publisher of a node name is
+        # per process, so two players alive at once would log through the first one's domain
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context, domain_id=self.domain_id,
+                   signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self.player = TimelinePlayer(self.scenario, context=self.context)
+        self.executor = make_executor("events", self.context)
+        self.executor.add_node(self.player)
         try:
-            proc.wait(timeout=max(deadline - time.monotonic(), 0.1))
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+            self._play(timeout, on_started)
+        finally:
+            self._close_player()
+
+    def _play(self, timeout, on_started) -> None:
+        executor, player, stop = self.executor, self.player, self.stop_flag
+        _wait_for(executor, lambda: player.ready() or self._running(), 60.0, "the controller",
+                  stop=stop)
+        # the recorder's readers must have matched every writer, or the first messages of a
+        # publisher are lost
+        wait_for_matches(executor, player, list(recorded_topics(self.scenario)), 60.0,
+                         LOOP_TOPICS, stop)
+        player.arm()
+        t0 = time.monotonic()
+        set_paused(executor, player, False)
+        if on_started is not None:
+            on_started()
+        _wait_for(executor, self._running, timeout or 60.0 + 20.0 * self.scenario.duration,
+                  "the end of the scenario", player, t0, stop)
+        _progress(player, t0, final=True)
+        set_paused(executor, player, True)
+        finish_timeline(executor, player, self.out)
+
+    def stop(self) -> None:
+        """SIGINT to every node still running (returns at once)."""
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+
+    def close(self, timeout: float = 30.0) -> None:
+        """Stop the nodes, wait for them (killed after ``timeout`` [s]), shut the player down."""
+        self.stop()
+        deadline = time.monotonic() + timeout
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=max(deadline - time.monotonic(), 0.1))
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        self._close_player()
+
+    def _close_player(self) -> None:
+        if self.context is not None:
+            self.player.destroy_node()
+            self.executor.shutdown()
+            self.context.try_shutdown()
+            self.context = None
 
 
 def run_processes(scenario: Scenario, out: Path, timeout: float | None = None,
@@ -408,74 +517,48 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None,
         out: the run folder.
         timeout: wall time allowed for the scenario in [s] (None: from its duration).
         force: replace the contents of a non-empty ``out``.
-        priority: SCHED_FIFO priority of sim_bridge and qp_controller
-            (:mod:`controller_pkg.ros.process_priority`); 0: normal scheduling; None: the
-            default in real time, 0 in lockstep.
+        priority: see :class:`ProcessRun`.
     """
-    if priority is None:
-        priority = DEFAULT_PRIORITY if scenario.sim.get("mode") == "realtime" else 0
-    prep = prepare_output(scenario, out, force)
-    files, logs = prep["files"], out / "logs"
+    return run_sequence([(scenario, out)], timeout, force, priority)[0]
 
-    def start_loop_process(name):
-        procs[name] = _start(cmd(name, name), logs / f"{name}.log", lockstep)
-        refused = make_realtime(procs[name].pid, priority) if priority else ""
-        if refused:
-            print(f"[run_scenario] {name}: {refused}; it runs at normal priority",
-                  file=sys.stderr)
 
-    def cmd(exe, name):
-        path = shutil.which(exe)
-        if path is None:
-            raise FileNotFoundError(f"{exe} is not on PATH: source ros_ws/env.sh first")
-        return [path, "--ros-args", "--params-file", str(files[name])]
+def sequence_domains(base: int, n: int) -> list[int]:
+    """``n`` distinct ROS domains, ``base`` first, in base's range (1-100, or 101-200)."""
+    lo = 1 if base <= 100 else 101
+    return [base] + [lo + (base - lo + 37 * k) % 100 for k in range(1, n)]
 
-    procs = {}
-    lockstep = scenario.sim.get("mode", "lockstep") != "realtime"
-    rclpy.init()
+
+def run_sequence(runs: list[tuple[Scenario, Path]], timeout: float | None = None,
+                 force: bool = False, priority: int | None = None) -> list[Path]:
+    """Play runs one after the other, each one's nodes starting while the previous one plays.
+
+    Each run is a :class:`ProcessRun` in a ROS domain of its own (:func:`sequence_domains`),
+    so a run's bag and ground truth are those of the same run alone; the start-up of the next
+    run's nodes (about 2 s) overlaps the current run's loop. Every folder is prepared (and
+    checked) before anything starts.
+
+    Returns:
+        the bag folders.
+    """
     stop = StopSignals()
-    player = TimelinePlayer(scenario)
-    executor = make_executor("events", player.context)
-    executor.add_node(player)
+    domains = sequence_domains(int(os.environ.get("ROS_DOMAIN_ID", "0")), len(runs))
+    plays = [ProcessRun(scenario, out, force, priority, d, stop)
+             for (scenario, out), d in zip(runs, domains, strict=True)]
+    launched = []
+
+    def launch(run):
+        launched.append(run)
+        run.launch()
+
     try:
-        # All at once: the simulator starts paused (start_paused), so nothing of the loop is
-        # published before the recorder matched every publisher and the timeline is armed.
-        procs["mcap_recorder"] = _start(cmd("mcap_recorder", "mcap_recorder"),
-                                        logs / "mcap_recorder.log", lockstep)
-        start_loop_process("sim_bridge")
-        start_loop_process("qp_controller")
-
-        def check_alive():
-            for name, p in procs.items():
-                if p.poll() is not None:
-                    raise RuntimeError(f"{name} exited with code {p.returncode}; see "
-                                       f"{logs / (name + '.log')}")
-
-        def running():
-            check_alive()
-            return player.done
-
-        topics = list(recorded_topics(scenario))
-        _wait_for(executor, lambda: player.ready() or running(), 60.0, "the controller",
-                  stop=stop)
-        # the recorder's readers must have matched every writer, or the first messages of a
-        # publisher are lost
-        wait_for_matches(executor, player, topics, 60.0, LOOP_TOPICS, stop)
-        player.arm()
-        t0 = time.monotonic()
-        set_paused(executor, player, False)
-        _wait_for(executor, running, timeout or 60.0 + 20.0 * scenario.duration,
-                  "the end of the scenario", player, t0, stop)
-        _progress(player, t0, final=True)
-        # the loop stops first, so the recorder drains an idle graph and every node stops at once
-        set_paused(executor, player, True)
-        finish_timeline(executor, player, out)
+        launch(plays[0])
+        for run, nxt in zip(plays, [*plays[1:], None], strict=True):
+            run.play(timeout, on_started=(lambda n=nxt: launch(n)) if nxt else None)
+            run.stop()
     finally:
-        _stop(list(procs.values()))
-        player.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown()
-    return out / "bag"
+        for run in launched:
+            run.close()
+    return [out / "bag" for _, out in runs]
 
 
 def analyze_run(out: Path) -> int:
@@ -496,7 +579,9 @@ def main(argv=None) -> int:
     parser.add_argument("scenario", help="scenario file (scenarios/*.yaml)")
     parser.add_argument("--formulation", help="formulation of the constraints marked "
                         "'selected' (adaptive_gains, velocity_damper, viability, "
-                        "viability_delprete)")
+                        "viability_delprete); several, comma-separated: one run each, played "
+                        "one after the other, the next run's nodes starting during the current "
+                        "one (--out then names the folder with {formulation})")
     parser.add_argument("--out", help="output folder (default runs/<name>_<formulation>); "
                         "refused if not empty, unless --force")
     parser.add_argument("--force", action="store_true",
@@ -511,36 +596,50 @@ def main(argv=None) -> int:
                         "0 in lockstep; refused without the privilege, then said)")
     parser.add_argument("--no-analysis", action="store_true", help="record only")
     args = parser.parse_args(argv if argv is not None else rclpy.utilities.remove_ros_args()[1:])
-    try:
-        scenario = load_scenario(args.scenario, args.formulation)
-    except ConfigurationError as exc:
-        print(f"run_scenario: {args.scenario}: {exc}", file=sys.stderr)
+    formulations = args.formulation.split(",") if args.formulation else [None]
+    if len(formulations) > 1 and args.out and "{formulation}" not in args.out:
+        print(f"run_scenario: --out {args.out} must contain {{formulation}} for several "
+              "formulations", file=sys.stderr)
         return EXIT_USAGE
-    if args.realtime:
-        scenario = Scenario(**{**scenario.__dict__, "sim": {**scenario.sim, "mode": "realtime"}})
-    out = Path(args.out or f"runs/{scenario.name}_{scenario.formulation}")
+    runs = []
+    for formulation in formulations:
+        try:
+            scenario = load_scenario(args.scenario, formulation)
+        except ConfigurationError as exc:
+            print(f"run_scenario: {args.scenario}: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        if args.realtime:
+            scenario = Scenario(**{**scenario.__dict__,
+                                   "sim": {**scenario.sim, "mode": "realtime"}})
+        out = Path(args.out.format(formulation=scenario.formulation) if args.out
+                   else f"runs/{scenario.name}_{scenario.formulation}")
+        runs.append((scenario, out))
     if args.rt_priority is not None and not 0 <= args.rt_priority <= 99:
         print(f"run_scenario: --rt-priority {args.rt_priority} is not in 0-99", file=sys.stderr)
         return EXIT_USAGE
-    if args.in_process:
-        run = run_in_process
-    else:
-        def run(scenario, out, force):
-            return run_processes(scenario, out, force=force, priority=args.rt_priority)
-    try:
-        run(scenario, out, force=args.force)  # checks the folder before starting anything
+    try:  # every folder is checked before anything starts
+        if args.in_process:
+            for scenario, out in runs:
+                run_in_process(scenario, out, force=args.force)
+        else:
+            run_sequence(runs, force=args.force, priority=args.rt_priority)
     except FileExistsError as exc:
         print(f"run_scenario: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except Interrupted as exc:
-        print(f"\nrun_scenario: {scenario.name} {exc}: the nodes were stopped, {out / 'bag'} "
-              "holds the run up to there", file=sys.stderr)
+        print(f"\nrun_scenario: {scenario.name} {exc}: the nodes were stopped, the bags hold "
+              "the runs up to there", file=sys.stderr)
         return exc.exit_code
     except (TimeoutError, RuntimeError, FileNotFoundError, ConfigurationError) as exc:
         print(f"\nrun_scenario: {scenario.name} failed: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    return max(_finish_run(out, args.no_analysis) for _, out in runs)
+
+
+def _finish_run(out: Path, no_analysis: bool) -> int:
+    """A recorded run's analysis and its report of rejected inputs; returns its exit code."""
     print(f"[run_scenario] recorded {out / 'bag'}")
-    code = 0 if args.no_analysis else analyze_run(out)
+    code = 0 if no_analysis else analyze_run(out)
     report = json.loads((out / "timeline.json").read_text())
     if report["rejected_inputs"]:
         kinds = ", ".join(f"{k[7:]} {v}" for k, v in report["controller_events"].items())
