@@ -35,6 +35,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from controller_pkg.params_file import unknown_key_message, unknown_keys
+from controller_pkg.ros.clock_cdr import clock_message
 from controller_pkg.ros.conversions import MessageError
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
 from controller_pkg.ros.joint_state_serializer import JointStateSerializer
@@ -235,7 +236,7 @@ class SimBridgeNode(Node):
         # Imu and Odometry from CDR templates: rclpy's conversion costs 40-50 us each
         self._imu_bytes = TypedFieldTemplate(imu, IMU_FIELDS)
         self._last_imu = b""
-        self._clock_msg = Clock()
+        self._last_clock = b""
         gt_base = Odometry()
         gt_base.header.frame_id = "world"
         gt_base.child_frame_id = self.sim.mj.root_body
@@ -271,11 +272,11 @@ class SimBridgeNode(Node):
         imu = sim.read_imu()
         m = self._last_imu = self._imu_bytes.serialize(sec, nanosec, np.concatenate(
             (imu.orientation_xyzw, imu.angular_velocity, imu.linear_acceleration)))
-        self._clock_msg.clock = stamp
+        clock = self._last_clock = clock_message(sec, nanosec)
         # what the controller waits for goes out first; the rest overlaps with its work
         self._pub_js.publish(js)
         self._pub_imu.publish(m)
-        self._pub_clock.publish(self._clock_msg)
+        self._pub_clock.publish(clock)
         if sim.step_count % self.gt_decimation == 0:
             self._publish_ground_truth(stamp)
         if self._tf.due(sim.time_ns):
@@ -295,7 +296,7 @@ class SimBridgeNode(Node):
     def _republish_state(self) -> None:
         self._pub_js.publish(self._last_js)
         self._pub_imu.publish(self._last_imu)
-        self._pub_clock.publish(self._clock_msg)
+        self._pub_clock.publish(self._last_clock)
 
     # ------------------------------------------------------------------ commands
     def _on_command(self, data: bytes) -> None:
