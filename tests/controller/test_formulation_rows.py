@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from controller_pkg.constraints import ConstraintKind, ConstraintRows
+from controller_pkg.constraints import Bound, ConstraintKind, ConstraintRows
 from controller_pkg.errors import ConstraintDefinitionError
 from controller_pkg.formulations import (
     FORMULATIONS,
@@ -135,6 +135,42 @@ def test_bound_events_relatch_the_gains():
     # the same state without any bound event keeps its gains
     form.rows(moving(-0.02, -0.1, 0.09, 0.0), DT)
     assert form.gains[1][0] == pytest.approx(2 * 5.0 / s)
+
+
+def test_a_step_of_a_bound_relatches_through_its_shared_arrays():
+    """A constant Bound hands the same read-only arrays each cycle (no event), new ones after set.
+
+    The formulation skips the event test on arrays it saw last cycle: a step must still
+    re-latch (here from rate_min's gains to the sampling limit: the state is on the new bound).
+    """
+    bound = Bound([0.06], "b")
+    form = AdaptiveGains(0.04, xi=1.2, rate_min=5.0)
+    s = 1 + np.sqrt(1 - 1.2**-2)
+
+    def step(h, hd, t):
+        b, bd = bound.value(t), bound.rate(t)
+        form.rows(ConstraintRows(ConstraintKind.POSITION, np.array([h]), np.array([hd]),
+                                 np.ones((1, 1)), np.zeros(1), h + b, b, bd, ("r0",)), DT)
+        return form.gains[1][0]
+
+    assert step(0.001, 0.0, 0.0) == pytest.approx(2 * 5.0 / s)  # activated at rest
+    assert bound.value(DT) is bound.value(0.0)  # what the shortcut relies on
+    # the state moves towards the bound, the bound does not: the gains stay latched
+    assert step(0.0002, -0.05, DT) == pytest.approx(2 * 5.0 / s)
+    bound.set(0.0602, 0.0, 2 * DT)  # a step onto the state, approaching: h0 ~ 0, hd0 < 0
+    assert step(0.0001, -0.05, 2 * DT) == pytest.approx(2 / DT / s)
+    assert step(0.0001, -0.05, 3 * DT) == pytest.approx(2 / DT / s)  # kept, no new event
+
+
+def test_a_bound_buffer_changed_in_place_is_still_an_event():
+    """A writable bound array is copied, not kept: a caller reusing its buffer steps the bound."""
+    form = AdaptiveGains(0.04, xi=1.2, rate_min=5.0)
+    s = 1 + np.sqrt(1 - 1.2**-2)
+    c = moving(0.001, 0.0, 0.06, 0.0)
+    form.rows(c, DT)
+    c.bound[0] = 0.0609  # the same array, a new bound: the state is on it, approaching
+    form.rows(dataclasses.replace(c, h=np.array([0.0001]), hd=np.array([-0.05])), DT)
+    assert form.gains[1][0] == pytest.approx(2 / DT / s)
 
 
 def test_a_state_caught_up_with_a_moving_bound_relatches_gently_once():

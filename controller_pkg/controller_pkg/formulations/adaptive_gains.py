@@ -125,6 +125,14 @@ def bound_events(bound: np.ndarray, rate: np.ndarray, last_bound: np.ndarray,
     return (rate != last_rate) | (np.abs(bound - expected) > slack)
 
 
+def _kept(values: np.ndarray) -> np.ndarray:
+    """``values`` to compare with next cycle: itself when it cannot change, else a copy.
+
+    A read-only array that owns its data is what a constant :class:`Bound` hands every cycle.
+    """
+    return values if not values.flags.writeable and values.base is None else values.copy()
+
+
 class AdaptiveGains(Formulation):
     r"""The paper's formulation: a 2nd-order ODI with gains adapted at activation.
 
@@ -279,9 +287,11 @@ class AdaptiveGains(Formulation):
         if self._active.size != m:
             self._resize(m)
         h, hd = c.h, c.hd
-        moved = (np.zeros(m, dtype=bool) if self._bound is None else
-                 bound_events(c.bound, c.bound_rate, self._bound, self._bound_rate, dt))
-        self._bound, self._bound_rate = c.bound.copy(), c.bound_rate.copy()
+        if self._bound is None or (c.bound is self._bound and c.bound_rate is self._bound_rate):
+            moved = np.zeros(m, dtype=bool)  # a constant bound's shared arrays: no event
+        else:
+            moved = bound_events(c.bound, c.bound_rate, self._bound, self._bound_rate, dt)
+        self._bound, self._bound_rate = _kept(c.bound), _kept(c.bound_rate)
         inside = (h <= self.h_d) | (self._active & (h <= self._h_on))
         a_max = self.a_max if c.a_max is None else np.minimum(c.a_max, self.a_max)
         approaching = (hd < 0.0) & (h > self.h_d)

@@ -64,11 +64,22 @@ def velocity_rows(c: ConstraintRows, gamma: float) -> FormulationRows:
     Returns:
         FormulationRows, every entry of shape (m,).
     """
-    m = c.h.size
-    return FormulationRows(
-        active=np.ones(m, dtype=bool), lower=-gamma * c.h - c.drift, kp=np.zeros(m),
-        kv=np.full(m, gamma),
-    )
+    active, kp, kv = _constant_arrays(c.h.size, gamma)
+    return FormulationRows(active=active, lower=-gamma * c.h - c.drift, kp=kp, kv=kv)
+
+
+_VELOCITY: dict[tuple[int, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
+def _constant_arrays(m: int, gamma: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(active, kp, kv) of m velocity rows of gain gamma, shared read-only (constant)."""
+    arrays = _VELOCITY.get((m, gamma))
+    if arrays is None:
+        arrays = np.ones(m, dtype=bool), np.zeros(m), np.full(m, gamma)
+        for a in arrays:
+            a.flags.writeable = False
+        _VELOCITY[(m, gamma)] = arrays
+    return arrays
 
 
 _IDLE: dict[int, FormulationRows] = {}
