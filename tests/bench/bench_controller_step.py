@@ -8,6 +8,8 @@ the step's floor: after each step, Pinocchio alone (``time_kinematics``) at its 
 and ProxQP alone (a second dense QP with the controller's settings, ``update`` + ``solve``) on
 the problem the step just solved, so both sides see the same states and machine load;
 ``step / floor`` is the step's median over the sum of the two medians (target <= 2).
+``--pieces`` also times each piece of the step inside it (gate, estimator, guard, each task,
+contact, geometry, deceleration figure and formulation) and prints their medians a cycle.
 """
 
 import argparse
@@ -77,10 +79,64 @@ def standing_state(robot, ctl) -> tuple[np.ndarray, np.ndarray]:
     return q, np.zeros(robot.nv)
 
 
-def run(steps: int, eliminate_torque: bool, formulation: str) -> dict:
-    """Step the controller ``steps`` times; phase durations in [ms], shape (steps,) each."""
+class PieceTimers:
+    """Wall time of the step's pieces, each cycle: wraps the bound methods of the objects.
+
+    ``pieces[name]`` lists, per cycle, the time [s] spent in the methods timed under
+    ``name`` (summed when called several times a cycle); :meth:`end_cycle` closes a cycle.
+    """
+
+    def __init__(self):
+        self.pieces, self._cycle = {}, {}
+
+    def wrap(self, name: str, obj, method: str) -> None:
+        """Time ``obj.method`` under ``name`` (an instance attribute shadows the class's)."""
+        inner = getattr(obj, method)
+        cycle, clock = self._cycle, time.perf_counter
+
+        def timed(*args, **kwargs):
+            t0 = clock()
+            try:
+                return inner(*args, **kwargs)
+            finally:
+                cycle[name] = cycle.get(name, 0.0) + clock() - t0
+
+        self.pieces.setdefault(name, [])
+        setattr(obj, method, timed)
+
+    def end_cycle(self) -> None:
+        """Close a cycle: pieces not called count 0."""
+        for name, times in self.pieces.items():
+            times.append(self._cycle.get(name, 0.0))
+        self._cycle.clear()
+
+
+def timed_pieces(ctl) -> PieceTimers:
+    """Timers on the pieces of ``ctl``'s step: each task, contact, geometry, formulation."""
+    timers = PieceTimers()
+    b = ctl.builder
+    for obj, method, name in (
+        (ctl.gate, "check", "gate"), (ctl.estimator, "estimate", "estimator"),
+        (ctl.guard, "apply", "guard"), (b.capacity, "update", "capacity"),
+        *((t, "terms", f"task {t.name}") for t in b.tasks),
+        *((c, "evaluate", f"contact {c.name}") for c in b.contacts),
+        *((p.geometry, "evaluate", f"geometry {p.name}") for p in b.constraints),
+        *((p.geometry, "achievable_deceleration", f"a_max {p.name}") for p in b.constraints),
+        *((p.formulation, "rows", f"rows {p.name}") for p in b.constraints),
+    ):
+        timers.wrap(name, obj, method)
+    return timers
+
+
+def run(steps: int, eliminate_torque: bool, formulation: str, pieces: bool = False) -> dict:
+    """Step the controller ``steps`` times; phase durations in [ms], shape (steps,) each.
+
+    With ``pieces``, each piece of the step is timed too (``out["pieces"]``, medians in [ms];
+    the timers' own cost, about 0.2 us a call, is in the phases then).
+    """
     robot, cfg = config(eliminate_torque, formulation)
     ctl = build_controller(cfg, robot)
+    timers = timed_pieces(ctl) if pieces else None
     recorder = ctl.solver = RecordingSolver(ctl.solver, keep=False)
     hard = recorder.inner.hard
     floor_qp = FloorSolver(hard.max_iter, hard.eps_abs, hard.max_iter_in)
@@ -102,6 +158,9 @@ def run(steps: int, eliminate_torque: bool, formulation: str) -> dict:
             failures += 1
             print(f"step {k}: {exc}", file=sys.stderr)
             continue
+        finally:
+            if timers is not None:
+                timers.end_cycle()
         for p in PHASES:
             times[p].append(getattr(res.times, p) * 1e3)
         times["floor_kinematics"].append(
@@ -112,6 +171,8 @@ def run(steps: int, eliminate_torque: bool, formulation: str) -> dict:
         v = v + vdot * dt
     out = {p: np.asarray(t[10:]) for p, t in times.items()}  # skip the initialisation steps
     out["failures"] = failures
+    if timers is not None:
+        out["pieces"] = {k: float(np.median(t[10:])) * 1e3 for k, t in timers.pieces.items()}
     out["active"] = sum(int(np.sum(c.active)) for c in res.constraints)
     out["rows"] = ctl.builder.layout.n, ctl.builder._C.shape[0]
     # where the assembly goes: each geometry's evaluate at the final state, with a fresh stamp
@@ -135,9 +196,11 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--full", action="store_true", help="x = [vdot, tau, f]")
     parser.add_argument("--formulation", default="adaptive_gains")
+    parser.add_argument("--pieces", action="store_true",
+                        help="time each piece of the step too (medians per cycle)")
     args = parser.parse_args()
     t0 = time.perf_counter()
-    out = run(args.steps, not args.full, args.formulation)
+    out = run(args.steps, not args.full, args.formulation, args.pieces)
     n, n_in = out["rows"]
     print(f"JVRC-1, {args.steps} steps, x of size {n}, {n_in} inequality rows, "
           f"{'tau in x' if args.full else 'tau eliminated'}, {args.formulation}; "
@@ -151,6 +214,9 @@ def main() -> None:
           f"+ ProxQP alone, medians; target <= 2); load {os.getloadavg()[0]:.2f}")
     print("geometry evaluate, median ms (part of assembly): " + ", ".join(
         f"{k} {v:.3f}" for k, v in out["geometries"].items()))
+    if "pieces" in out:
+        print("pieces, median ms a cycle (timed inside the step): " + ", ".join(
+            f"{k} {v:.3f}" for k, v in out["pieces"].items()))
 
 
 if __name__ == "__main__":

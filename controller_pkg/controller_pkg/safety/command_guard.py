@@ -1,5 +1,6 @@
 """The last stage of every control cycle: the command sent is safe whatever produced it."""
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,12 +81,14 @@ class CommandGuard:
         if prev is None:  # first command: measured posture as the reference for the step
             prev = np.clip(np.asarray(q_measured, float), self.q_min, self.q_max)
         activated = []
-        bad = ~(np.isfinite(q) & np.isfinite(qd))
-        if bad.any():
-            q[bad], qd[bad] = prev[bad], 0.0
-            activated.append("non_finite")
-        moved = np.zeros(q.size, dtype=bool)
-        if np.any(np.abs(qd) > self.v_max):
+        # a NaN or Inf makes the sum non-finite (as may an overflow: then the full test)
+        if not math.isfinite(q.sum() + qd.sum()):
+            bad = ~(np.isfinite(q) & np.isfinite(qd))
+            if bad.any():
+                q[bad], qd[bad] = prev[bad], 0.0
+                activated.append("non_finite")
+        moved = None
+        if (np.abs(qd) > self.v_max).any():
             np.clip(qd, -self.v_max, self.v_max, out=qd)
             activated.append("velocity")
         for kind, centre, half in (("leash", q_measured, self.leash),
@@ -93,9 +96,9 @@ class CommandGuard:
             out = np.abs(q - centre) > half
             if out.any():
                 np.clip(q, centre - half, centre + half, out=q)
-                moved |= out
+                moved = out if moved is None else moved | out
                 activated.append(kind)
-        if moved.any():
+        if moved is not None:
             qd[moved] = np.clip((q[moved] - prev[moved]) / self.dt, -self.v_max[moved],
                                 self.v_max[moved])
         low, high = q < self.q_min, q > self.q_max

@@ -78,7 +78,10 @@ class JointMeasurementGate:
         if self._t is None or not t > self._t:
             self._t, self._q, self._qd = t, q.copy(), np.full(n, np.nan)
             self._run = np.zeros(n, dtype=int)
-            return GatedJoints(q, np.zeros(n, dtype=bool), np.zeros(n, dtype=bool))
+            # no joint at fault: one read-only array for every such cycle of this run
+            self._no_fault = np.zeros(n, dtype=bool)
+            self._no_fault.flags.writeable = False
+            return GatedJoints(q, np.zeros(n, dtype=bool), self._no_fault)
         dt = t - self._t
         if dt != self._dt:  # the thresholds of this period (the same every cycle of a run)
             self._dt = dt
@@ -91,7 +94,7 @@ class JointMeasurementGate:
         if qdd_command is not None:
             pred += 0.5 * dt * dt * qdd_command
         outliers |= np.abs(q - pred) > self._jump
-        fault = np.zeros(n, dtype=bool)
+        fault = self._no_fault
         if outliers.any():
             self._run = np.where(outliers, self._run + 1, 0)
             fault = self._run >= self.max_consecutive
@@ -106,6 +109,7 @@ class JointMeasurementGate:
             self._run[:] = 0
             used = q.copy()
         qd = (used - self._q) / dt
-        qd[fault] = np.nan  # unknown again: the jump is not a velocity
+        if fault is not self._no_fault:
+            qd[fault] = np.nan  # unknown again: the jump is not a velocity
         self._t, self._q, self._qd = t, used, qd
         return GatedJoints(used, outliers, fault)

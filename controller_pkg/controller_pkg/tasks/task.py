@@ -1,5 +1,6 @@
 """Base of tasks: a set-point objective on an acceleration-level quantity."""
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -109,7 +110,7 @@ class Task(ABC):
         J, drift, e, ed = self.evaluate(robot, kin)
         pulled = e
         if self.max_error is not None:
-            norm = float(np.linalg.norm(e))
+            norm = math.sqrt(e.dot(e))  # np.linalg.norm's arithmetic, without its overhead
             if norm > self.max_error:
                 pulled = e * (self.max_error / norm)
         u = -self.kp * pulled - self.kd * ed
