@@ -129,6 +129,7 @@ class QpControllerNode(Node):
         self.faults = FaultLog(self.options["log_throttle"])
         self.resets = 0
         self.guard_cycles = 0
+        self.resyncs = 0  # cycles whose reference was re-synchronised to the measured state
         self._faults_seen = 0
         self.stamps = StampMonitor()
         self.period = PeriodMonitor(self.dt)
@@ -580,6 +581,7 @@ class QpControllerNode(Node):
         if result.outliers.any():
             bad = [self.robot.joint_names[i] for i in np.flatnonzero(result.outliers)[:5]]
             self._warn(f"encoder outliers replaced by their prediction: {bad}", "outlier")
+        self.resyncs += bool(result.resynchronised)
         mode = ControllerStatus.MODE_RESYNC if result.resynchronised else \
             ControllerStatus.MODE_RUNNING
         if result.relaxed_rows:
@@ -670,7 +672,7 @@ class QpControllerNode(Node):
                   "measurement_outliers": ctl.gate.outlier_count,
                   "imu_outliers": self._imu_outliers(),
                   "measurement_faults": ctl.gate.fault_count, "guard_cycles": self.guard_cycles,
-                  "resets": self.resets, "imu_stale": self.imu_stale,
+                  "resets": self.resets, "resyncs": self.resyncs, "imu_stale": self.imu_stale,
                   "relaxed_cycles": getattr(ctl.solver, "relaxed_cycles", 0),
                   "hard_qp_failures": getattr(ctl.solver, "hard_failures", 0),
                   "budget_exhausted": getattr(ctl.solver, "budget_exhausted", 0),
