@@ -88,19 +88,19 @@ def test_violated_activation_recovers():
 
 def test_adaptive_rows_latch_and_reset():
     form = AdaptiveGains(0.04, xi=1.2, phi_p=10.0, phi_v=5.0)
-    out = form.rows(rows([0.05, 0.04], [-0.3, -0.2]), DT)
+    out = form.rows(rows([0.2, 0.04], [-0.3, -0.2]), DT)  # 0.2: above the binding entry
     assert list(out.active) == [False, True] and out.lower[0] == -np.inf
     kp0, kv0 = form.gains
     exp_kp, exp_kv = activation_gains(np.array([0.04]), np.array([-0.2]), 0.04, 1.2, 1.0)
     assert kv0[1] == pytest.approx(exp_kv[0]) and kp0[0] == 0.0
     # deeper and faster: gains are not recomputed, only the nonlinear factors grow (eqs. 28-29)
-    out = form.rows(rows([0.05, 0.02], [-0.3, -0.5], drift=0.7), DT)
+    out = form.rows(rows([0.2, 0.02], [-0.3, -0.5], drift=0.7), DT)
     assert out.kp[1] == pytest.approx(kp0[1] * (1 + 10.0 * 0.02))
     assert out.kv[1] == pytest.approx(kv0[1] * (1 + 5.0 * 0.02))
     assert out.lower[1] == pytest.approx(-out.kv[1] * -0.5 - out.kp[1] * 0.02 - 0.7)
-    form.rows(rows([0.05, 0.045], [0.0, 0.1]), DT)  # leaves the margin: reset
+    form.rows(rows([0.2, 0.045], [0.0, 0.1]), DT)  # leaves the margin: reset
     assert form.gains[1][1] == 0.0
-    form.rows(rows([0.05, 0.03], [0.0, -0.6]), DT)
+    form.rows(rows([0.2, 0.03], [0.0, -0.6]), DT)
     assert form.gains[1][1] == pytest.approx(activation_gains(
         np.array([0.03]), np.array([-0.6]), 0.04, 1.2, 1.0)[1][0])
     form.reset()
@@ -206,27 +206,84 @@ def test_activation_gains_are_capped_at_the_sampling_limit():
     np.testing.assert_allclose(kv, 2 / DT / (1 + np.sqrt(1 - 1.2**-2)))
 
 
-def test_deceleration_budget_activates_early_and_asks_for_a_max():
-    """With a_max, a fast approach activates where eq. 27 asks exactly the budget, not at h_d."""
-    a_max, h_d = 20.0, 0.04
-    form = AdaptiveGains(h_d, a_max=a_max)
-    h, hd = 0.3, -2.0  # hd^2 / h = 13 < 20: not yet
-    assert not form.rows(rows(h, hd), DT).active[0]
-    asked, h_on = [], None
-    while h > 0.0 and hd < -1e-3:
-        out = form.rows(rows(h, hd), DT)
+def margin_gains(hd, h_d=0.04, a_max=np.inf):
+    """The gains eq. 27 gives an approach at speed -hd on reaching the margin h_d."""
+    kp, kv = activation_gains(np.array([h_d]), np.array([hd]), h_d, 1.2, 5.0, 1 / DT,
+                              np.array([a_max]))
+    return kp[0], kv[0]
+
+
+def free_approach(form, h, hd, a_max=None, until=3.0):
+    """A double integrator coasting at hd towards the bound; the row binds where it asks more
+    than the free motion's 0. Returns (h at the entry, asked per active cycle, final h, hd,
+    lowest h)."""
+    asked, h_on, h_min = [], None, h
+    for _ in range(int(until / DT)):
+        c = rows(h, hd)
+        if a_max is not None:
+            c = dataclasses.replace(c, a_max=np.array([a_max]))
+        out = form.rows(c, DT)
         if out.active[0]:
             h_on = h if h_on is None else h_on
             asked.append(out.lower[0])
-        hdd = out.lower[0] if out.active[0] else 0.0
+        hdd = max(out.lower[0], 0.0)
         hd += hdd * DT
         h += hd * DT
-    assert h_on == pytest.approx(4.0 / a_max, abs=2.0 * DT)  # hd^2 / a_max = 0.2, not h_d
-    assert asked[0] == pytest.approx(a_max, rel=0.05)  # the first cycle past the trigger
-    assert max(asked) <= 1.05 * a_max  # and less after it
-    assert h > 0.0  # the ODE solution stays viable
-    # without the budget the same approach activates at h_d and asks hd^2 / h_d = 100
-    assert AdaptiveGains(h_d).rows(rows(h_d, -2.0), DT).lower[0] == pytest.approx(4.0 / h_d)
+        h_min = min(h_min, h)
+    return h_on, np.array(asked), h, hd, h_min
+
+
+@pytest.mark.parametrize("hd0", [-0.1, -0.5, -2.0])
+def test_binding_entry_starts_at_zero_and_stays_viable(hd0):
+    """A coasting approach enters where the margin's gains start asking, h_c = Kv |hd| / Kp
+    (4.47 h_d for approaches faster than rate_min h_d), latches those gains, asks from 0
+    continuously, peaks at 0.17 hd^2 / h_d (fast; 0.25 of eq. 27's ask at h_d at 0.1 m/s,
+    where rate_min sets the gains) and stops on the bound, not past it."""
+    h_d, s = 0.04, np.sqrt(1 - 1.2**-2)
+    kp, kv = margin_gains(hd0)
+    h_c = kv * -hd0 / kp
+    form = AdaptiveGains(h_d, phi_p=0.0, phi_v=0.0)
+    h_on, asked, h, hd, h_min = free_approach(form, 1.3 * h_c, hd0, until=4.0)
+    assert h_on == pytest.approx(h_c, abs=-hd0 * DT)  # the first cycle at or below h_c
+    np.testing.assert_allclose(form.gains, ([kp], [kv]))
+    at_margin = hd0**2 / h_d if -hd0 / h_d >= 5.0 else -kv * hd0 - kp * h_d  # eq. 27 at h_d
+    assert 0.0 <= asked[0] <= kp * -hd0 * DT  # from 0: one cycle of travel
+    # continuous: the largest rise in a cycle is 1-6 % of the step eq. 27 makes at h_d
+    assert np.abs(np.diff(asked)).max() < 0.1 * at_margin
+    assert asked.max() < 0.3 * at_margin  # against at_margin at once at h_d
+    if -hd0 / h_d >= 5.0:
+        assert h_c == pytest.approx(2 * h_d / (1 - s))
+        assert asked.max() == pytest.approx(0.174 * at_margin, rel=0.03)
+    assert 0.0 < h_min and h < 1e-3 and abs(hd) < 1e-2  # viable, and it reaches the bound
+    # the paper's activation at h_d (a state first seen there) asks eq. 27 at once
+    out = AdaptiveGains(h_d, phi_p=0.0, phi_v=0.0).rows(rows(h_d, hd0), DT)
+    assert out.active[0] and out.lower[0] == pytest.approx(at_margin)
+    # as does the paper's rule alone ("margin"): the same coasting approach enters at h_d
+    paper = AdaptiveGains(h_d, phi_p=0.0, phi_v=0.0, activation="margin")
+    h_on, asked, *_ = free_approach(paper, 1.3 * h_c, hd0, until=4.0)
+    assert h_d - -hd0 * DT < h_on <= h_d and asked[0] >= at_margin  # at once, in one cycle
+
+
+def test_no_entry_above_the_margin_at_rest_or_receding():
+    form = AdaptiveGains(0.04)
+    out = form.rows(rows([0.05, 0.05, 0.3], [0.0, 0.2, -0.3]), DT)
+    assert not out.active.any()  # h_c = 0.179 for the approaching one
+
+
+def test_deceleration_budget_holds_from_the_binding_entry():
+    """With a_max, the margin gains are the budget's (eq. 27 at h_d would ask 100 > 20):
+    gentler, so they start binding further out; the ask stays within a_max all along."""
+    a_max, h_d = 20.0, 0.04
+    kp, kv = margin_gains(-2.0, a_max=a_max)
+    assert -kv * -2.0 - kp * h_d == pytest.approx(a_max)  # asks a_max at the margin
+    h_on, asked, h, hd, h_min = free_approach(AdaptiveGains(h_d, a_max=a_max), 2.0, -2.0,
+                                              until=5.0)
+    assert h_on == pytest.approx(kv * 2.0 / kp, abs=2.0 * DT) and h_on > 1.0
+    assert asked[0] <= kp * 2.0 * DT and asked.max() <= a_max
+    assert h_min > 0.0 and h < 1e-3
+    # a state first seen inside the margin already, too close for eq. 27: the budget's gains
+    out = AdaptiveGains(h_d, a_max=a_max).rows(rows(0.02, -2.0), DT)
+    assert out.active[0] and out.lower[0] == pytest.approx(a_max, rel=0.05)
 
 
 def test_nonlinear_gains_closed_loop_stays_positive():
@@ -299,6 +356,7 @@ def test_registry_and_config():
     ("adaptive_gains", {"h_d": 0.04, "rate_min": "x"}, "f.rate_min"),
     ("adaptive_gains", {"h_d": 0.04, "kp": 3}, "f.kp"),
     ("adaptive_gains", {"h_d": 0.04, "a_max": 0.0}, "f.a_max"),
+    ("adaptive_gains", {"h_d": 0.04, "activation": "early"}, "f.activation"),
     ("velocity_damper", {"alpha": 1.0}, "f.h_d"),
     ("velocity_damper", {"h_d": 0.1, "alpha": 0.0}, "f.alpha"),
     ("velocity_damper", {"h_d": 0.1, "always_active": "yes"}, "f.always_active"),
@@ -382,14 +440,16 @@ def test_the_robots_figure_and_the_user_override_take_the_smaller():
         == kv_with(30.0, 3.0) < kv_with(30.0, np.inf)
 
 
-def test_the_robots_figure_activates_fast_approaches_early():
-    """The early-activation rule reads the rows' a_max as it read the parameter."""
+def test_the_robots_figure_moves_the_binding_entry():
+    """The binding entry reads the rows' a_max as it reads the parameter."""
+    kp, kv = margin_gains(-2.0, a_max=20.0)
+    h_c = kv * 2.0 / kp
+    assert h_c > 1.0  # against 0.179 without the budget
+    c = dataclasses.replace(rows(1.01 * h_c, -2.0), a_max=np.array([20.0]))
+    assert not AdaptiveGains(0.04).rows(c, DT).active[0]
     form = AdaptiveGains(0.04)
-    c = dataclasses.replace(rows(0.3, -2.0), a_max=np.array([20.0]))  # hd^2 / h = 13 < 20
-    assert not form.rows(c, DT).active[0]
-    c = dataclasses.replace(rows(0.19, -2.0), a_max=np.array([20.0]))  # 21 > 20
-    out = form.rows(c, DT)
-    assert out.active[0] and out.lower[0] == pytest.approx(20.0)  # eq. 27 asks 21: gentler
+    out = form.rows(dataclasses.replace(c, h=np.array([0.99 * h_c])), DT)
+    assert out.active[0] and form.gains[1][0] == pytest.approx(kv)
 
 
 def test_a_row_the_robot_cannot_decelerate_is_asked_nothing():

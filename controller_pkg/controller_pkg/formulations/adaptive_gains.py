@@ -113,6 +113,17 @@ def activation_gains(
     return kp, kv
 
 
+#: The activation rules (class docstring): binding entry, or the paper's margin alone.
+ACTIVATIONS = ("binding", "margin")
+
+
+def _binding_entry(activation, where: str) -> bool:
+    if activation not in ACTIVATIONS:
+        raise ConstraintDefinitionError(f"{where}.activation",
+                                        f"must be one of {ACTIVATIONS}, got {activation!r}")
+    return activation == "binding"
+
+
 def bound_events(bound: np.ndarray, rate: np.ndarray, last_bound: np.ndarray,
                  last_rate: np.ndarray, dt: float) -> np.ndarray:
     """Rows whose bound changed its motion since the last cycle: a step, or a new rate.
@@ -136,12 +147,45 @@ def _kept(values: np.ndarray) -> np.ndarray:
 class AdaptiveGains(Formulation):
     r"""The paper's formulation: a 2nd-order ODI with gains adapted at activation.
 
-    A POSITION row activates when ``h <= h_d``; its gains (Kp, Kv) are computed then by
-    :func:`activation_gains` (eq. 27) and kept while the row stays active. While active, the
-    nonlinear gains of eqs. 28-29 apply (depth clipped at 0 above the margin):
+    A POSITION row activates when ``h <= h_d``, or above the margin where its bound starts
+    binding (below); its gains (Kp, Kv) are computed then by :func:`activation_gains` (eq. 27)
+    and kept while the row stays active. While active, the nonlinear gains of eqs. 28-29
+    apply (depth clipped at 0 above the margin):
 
     .. math:: J \dot v \geq -K_v [1 + \varphi_v (h_d - h)]\, \dot h
         - K_p [1 + \varphi_p (h_d - h)]\, h - \text{drift}
+
+    **Binding entry (a continuous onset).** Eq. 27 puts the activation state on the fast
+    eigenvector (:math:`\lambda_2 = \dot h_0 / h_0`), so the ODI asks at once the ODE
+    solution's acceleration there, :math:`\lambda_2^2 h_0 = \dot h_0^2 / h_0`. A free motion
+    that would cross the bound has :math:`\ddot h < \dot h^2 / h` all along (its ratio
+    hd/h falls: :math:`\frac{d}{dt}(\dot h / h) = (h \ddot h - \dot h^2) / h^2 < 0`), so
+    latching eq. 27 at the state, at h_d or anywhere, steps the row's demanded acceleration
+    from the free motion's to :math:`\dot h_0^2 / h_0` in one cycle (1-20 units/s^2 on the
+    campaign's fast approaches: most of their high-frequency chattering). The step is not
+    needed for viability. The gains eq. 27 gives this approach at the margin,
+    :math:`K(h_d, \dot h)` (slope :math:`r = \mathrm{clip}(-\dot h / h_d, r_{min}, 1/dt)`,
+    within the budget below), ask nothing above the height where their ODI's bound crosses 0,
+
+    .. math:: -K_v \dot h - K_p h \geq 0 \iff h \leq h_c = \frac{K_v |\dot h|}{K_p}
+        = \frac{2 |\dot h|}{r (1 - s)}
+
+    (:math:`2 h_d / (1 - s)`, 4.47 h_d at xi = 1.2, for approaches faster than rate_min h_d).
+    So a row approaching from above the margin enters the QP at the first cycle its margin
+    gains ask a deceleration, and latches them: the demand starts at 0 (the free motion's own
+    deceleration, if any, is kept: the row binds only where it asks more) and grows
+    continuously; the entry state is inside the gains' viable region
+    (:math:`\dot h / h \geq \dot h / h_d \geq -r = \lambda_2` for h >= h_d; at h_c,
+    :math:`\dot h / h = -r (1 - s) / 2`), so the ODE solution from it stays >= 0; the
+    gains, hence the stiffness at rest, are those the paper latches for the same approach at
+    h_d; and along the solution from the entry at a constant approach speed
+    the largest deceleration asked is :math:`0.17\, \dot h^2 / h_d` (xi = 1.2), against
+    :math:`\dot h^2 / h_d` asked at once at the margin. What is left of the step is a task
+    still accelerating the state towards the bound at the entry (asked 0 from then on). A row
+    that reaches h_d without entering (at rest, receding, an approach starting inside the
+    margin) activates there by eq. 27, as in the paper. The departure from the paper: the
+    activation height grows with the approach speed (h_d at rest, up to h_c), and an entered
+    row stays active while h <= its entry height.
 
     **Moving bounds.** With h = value - delta(t), hd carries -delta-dot and the drift
     -delta-ddot (the geometry's rows): the ODI :math:`\ddot h + K_v \dot h + K_p h \geq 0` is
@@ -187,20 +231,14 @@ class AdaptiveGains(Formulation):
     the robot's figure coming with the rows (``ConstraintRows.a_max``, from the torque
     limits, the joint-space inertia and, for CoM rows, the ZMP's room in the support polygon:
     :mod:`controller_pkg.constraints.acceleration_capacity`), the ``a_max`` parameter an
-    override that may only lower it. Two rules keep it:
-
-    - activate early: a row approaching from above the margin activates when
-      :math:`\dot h^2 \geq a_{max} h`, the first cycle at which waiting longer would ask for
-      more than a_max (no gains at h0 = h_d do better: for lambda_2 < hd0/h0 the deceleration
-      at activation is at least hd0^2 / h0 until r > r0 (1 + s) / (1 - s); for lambda_2 >
-      hd0/h0 the ODE solution crosses 0); eq. 27 at that state asks exactly a_max, with a
-      gentler slope |lambda_2| = a_max / |hd0|. Such a row stays active while h <= its
-      activation height;
-    - latch within the budget: where the latch state is already too close for eq. 27 (a
-      bound event at h0 ~ 0 approaching, an approach faster than the early rule could see),
-      the gains are lowered to the gentlest that ask a_max, and the row overshoots the bound
-      by about :math:`1.56\,(\dot h_0^2 / (2 a_{max}) - h_0)` instead of asking the robot for
-      what it does not have (:func:`activation_gains`).
+    override that may only lower it. Every latch keeps within it: the binding entry's gains
+    ask at most a_max at (h_d, hd), hence at any entry state between h_d and h_c (the ask
+    -Kv hd - Kp h falls as h grows; it replaces the earlier "activate when hd^2 >= a_max h"
+    rule, which fired only below h_c); where the latch state is already too close for eq. 27
+    (a bound event at h0 ~ 0 approaching, an approach starting inside the margin), the gains
+    are lowered to the gentlest that ask a_max, and the row overshoots the bound by about
+    :math:`1.56\,(\dot h_0^2 / (2 a_{max}) - h_0)` instead of asking the robot for what it
+    does not have (:func:`activation_gains`).
 
     VELOCITY rows use eq. 23 with this formulation's gamma, always active:
     :math:`J \dot v \geq -\gamma h - \text{drift}`.
@@ -217,6 +255,8 @@ class AdaptiveGains(Formulation):
             2 s in closed loop on JVRC-1, where 1 1/s left it halfway after 3 s.
         a_max: deceleration budget of every row in [unit/s^2], > 0, an override of the
             robot's figure that may only lower it (inf: the robot's figure alone).
+        activation: ``"binding"`` (default: the binding entry, then h <= h_d) or
+            ``"margin"`` (the paper's rule, h <= h_d only), for comparisons.
     """
 
     formulation_name = "adaptive_gains"
@@ -225,7 +265,7 @@ class AdaptiveGains(Formulation):
     def __init__(
         self, h_d: float, *, xi: float = 1.2, phi_p: float | None = None,
         phi_v: float | None = None, gamma: float = 10.0, rate_min: float = 5.0,
-        a_max: float = np.inf,
+        a_max: float = np.inf, activation: str = "binding",
     ):
         for field, value, ok, rng in (
             ("h_d", h_d, np.isfinite(h_d) and h_d > 0.0, "> 0"),
@@ -237,6 +277,7 @@ class AdaptiveGains(Formulation):
             if not ok:
                 raise ConstraintDefinitionError(f"adaptive_gains.{field}", f"must be {rng}, "
                                                 f"got {value}")
+        self.binding_entry = _binding_entry(activation, "adaptive_gains")
         phi_p = 0.5 / h_d if phi_p is None else phi_p
         phi_v = 0.5 / h_d if phi_v is None else phi_v
         for field, value in (("phi_p", phi_p), ("phi_v", phi_v)):
@@ -250,9 +291,12 @@ class AdaptiveGains(Formulation):
 
     @classmethod
     def from_config(cls, cfg: Mapping, name: str = "adaptive_gains") -> "AdaptiveGains":
-        """Build from ``{h_d, xi?: 1.2, phi_p?, phi_v?, gamma?: 10, rate_min?: 5, a_max?}``."""
-        check_keys(cfg, ("h_d", "xi", "phi_p", "phi_v", "gamma", "rate_min", "a_max"), name)
+        """Build from ``{h_d, xi?, phi_p?, phi_v?, gamma?, rate_min?, a_max?, activation?}``."""
+        check_keys(cfg, ("h_d", "xi", "phi_p", "phi_v", "gamma", "rate_min", "a_max",
+                         "activation"), name)
         h_d = get_float(cfg, "h_d", name, low=0.0, low_open=True)
+        activation = cfg.get("activation", "binding")
+        _binding_entry(activation, name)  # named after the config's section
         return cls(
             h_d,
             xi=get_float(cfg, "xi", name, 1.2, low=1.0),
@@ -261,6 +305,7 @@ class AdaptiveGains(Formulation):
             gamma=get_float(cfg, "gamma", name, 10.0, low=0.0, low_open=True),
             rate_min=get_float(cfg, "rate_min", name, 5.0, low=0.0, low_open=True),
             a_max=get_float(cfg, "a_max", name, np.inf, low=0.0, low_open=True),
+            activation=activation,
         )
 
     def reset(self) -> None:
@@ -293,10 +338,17 @@ class AdaptiveGains(Formulation):
             moved = bound_events(c.bound, c.bound_rate, self._bound, self._bound_rate, dt)
         self._bound, self._bound_rate = _kept(c.bound), _kept(c.bound_rate)
         inside = (h <= self.h_d) | (self._active & (h <= self._h_on))
-        a_max = self.a_max if c.a_max is None else np.minimum(c.a_max, self.a_max)
-        approaching = (hd < 0.0) & (h > self.h_d)
-        if approaching.any():  # early activation: eq. 27 would ask more than a_max later
-            inside |= approaching & (hd * hd >= a_max * h)
+        a_max = np.broadcast_to(self.a_max if c.a_max is None else
+                                np.minimum(c.a_max, self.a_max), (m,))
+        entering = np.zeros(m, dtype=bool)
+        idx = np.flatnonzero((hd < 0.0) & ~inside) if self.binding_entry else ()
+        if len(idx):  # binding entry from above the margin (class docstring)
+            kp_e, kv_e = activation_gains(np.full(idx.size, self.h_d), hd[idx], self.h_d,
+                                          self.xi, self.rate_min, 1.0 / dt, a_max[idx])
+            binding = -kv_e * hd[idx] - kp_e * h[idx] >= 0.0
+            idx, kp_e, kv_e = idx[binding], kp_e[binding], kv_e[binding]
+            entering[idx] = True
+            inside |= entering
         if not inside.any():  # the usual case far from the bounds: nothing to compute
             if self._active.any():
                 self._kp0[:], self._kv0[:] = 0.0, 0.0
@@ -305,14 +357,16 @@ class AdaptiveGains(Formulation):
             self._active = inside
             return idle_rows(m)
         depth = np.maximum(self.h_d - h, 0.0)
-        new = inside & (~self._active | moved)
+        new = inside & (~self._active | moved) | entering
         new |= inside & self._approach & (hd >= 0.0)  # caught up (class docstring)
         if new.any():
             d = depth[new]
             self._kp0[new], self._kv0[new] = activation_gains(
                 h[new], hd[new], self.h_d, self.xi, self.rate_min, 1.0 / dt,
-                np.broadcast_to(a_max, (m,))[new], (1.0 + self.phi_p * d, 1.0 + self.phi_v * d),
+                a_max[new], (1.0 + self.phi_p * d, 1.0 + self.phi_v * d),
             )
+            if entering.any():
+                self._kp0[idx], self._kv0[idx] = kp_e, kv_e
             self._h_on[new] = np.maximum(h[new], self.h_d)
             self._approach[new] = moved[new] & (hd[new] < 0.0)
         outside = ~inside
