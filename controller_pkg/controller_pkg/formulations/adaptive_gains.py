@@ -185,7 +185,15 @@ class AdaptiveGains(Formulation):
     that reaches h_d without entering (at rest, receding, an approach starting inside the
     margin) activates there by eq. 27, as in the paper. The departure from the paper: the
     activation height grows with the approach speed (h_d at rest, up to h_c), and an entered
-    row stays active while h <= its entry height.
+    row stays active while h <= its entry height (a hysteresis: a hand hovering at the margin
+    no longer toggles the row; collision_frame_028: 7 entries into h <= h_d, now 1). The
+    price: the state is decelerated from further out and, entering inside the viable region,
+    converges with the slow pole, -r (1 - s) / (1 + s): the seed-0 campaign (30 x 4 s) spends
+    0.4-0.5 s less within h_d, and a task still pushing the state at the entry (the hand of
+    ``scenarios/hand_into_torso.yaml``) is held further out (53-61 mm, base tilt 5.3 deg,
+    against 33-40 mm and 3.0 deg). Measured on that campaign: HF chattering median
+    adaptive/damper 0.155 -> 0.037 within h_d (0.108 over the rows' whole time in the QP);
+    IV-A (lockstep) 15.2 -> 5.9 mm/s^2, still 0 violation.
 
     **Moving bounds.** With h = value - delta(t), hd carries -delta-dot and the drift
     -delta-ddot (the geometry's rows): the ODI :math:`\ddot h + K_v \dot h + K_p h \geq 0` is
