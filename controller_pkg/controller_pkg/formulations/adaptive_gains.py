@@ -186,7 +186,7 @@ class AdaptiveGains(Formulation):
     margin) activates there by eq. 27, as in the paper. The departure from the paper: the
     activation height grows with the approach speed (h_d at rest, up to h_c), and an entered
     row stays active while h <= its entry height (a hysteresis: a hand hovering at the margin
-    no longer toggles the row; collision_frame_028: 7 entries into h <= h_d, now 1). The
+    no longer toggles the row: collision_frame_028, 7 activations of the row, now 1). The
     price: the state is decelerated from further out and, entering inside the viable region,
     converges with the slow pole, -r (1 - s) / (1 + s): the seed-0 campaign (30 x 4 s) spends
     0.4-0.5 s less within h_d, and a task still pushing the state at the entry (the hand of
