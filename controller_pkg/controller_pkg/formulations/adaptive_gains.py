@@ -350,6 +350,11 @@ class AdaptiveGains(Formulation):
                                 np.minimum(c.a_max, self.a_max), (m,))
         entering = np.zeros(m, dtype=bool)
         idx = np.flatnonzero((hd < 0.0) & ~inside) if self.binding_entry else ()
+        if len(idx):  # the highest entry any gains give: rate_min's or the budget's
+            v, s = -hd[idx], np.sqrt(1.0 - self.xi**-2)
+            budget = np.divide(4.0 * self.xi**2 * v * v, a_max[idx],
+                               out=np.full(v.size, np.inf), where=a_max[idx] > 0.0)
+            idx = idx[h[idx] <= np.maximum(2.0 * v / (self.rate_min * (1.0 - s)), budget)]
         if len(idx):  # binding entry from above the margin (class docstring)
             kp_e, kv_e = activation_gains(np.full(idx.size, self.h_d), hd[idx], self.h_d,
                                           self.xi, self.rate_min, 1.0 / dt, a_max[idx])
