@@ -6,10 +6,9 @@ finite-difference velocity; the 1-D QP  min (qdd - u)^2  s.t. the formulation's 
 the reference q*, qd* is integrated from the controller's own previous reference. The task
 (P 25, D 10) aims 0.1 rad beyond the bound q_max = 0.5 (h_d = 0.1). Metrics come from the
 simulated true state. Measured (seeds 0-2): adaptive holds the bound (0 violation, ends
-0.8 mrad short, still converging), RMS true qdd within the margin 1.1 rad/s^2 (1.7 with the
-paper's activation at h_d) against 3.1 (damper) and 3.6 (viability); sign changes of the
-true velocity while active and moving 0/s against about 2/s (damper) and 21/s (viability;
-viability also violates by about 0.25 mrad).
+0.55 mrad short, still converging), RMS true qdd while active 1.7 rad/s^2 against 3.1 (damper)
+and 3.6 (viability); sign changes of the true velocity while active and moving 0/s against
+about 2/s (damper) and 21/s (viability; viability also violates by about 0.25 mrad).
 """
 
 import dataclasses
@@ -75,14 +74,10 @@ def simulate(form, seed=0, *, duration=3.0, kp_s=1e4, kd_s=200.0, P=25.0, D=10.0
     return out
 
 
-def metrics(log, margin=None):
-    """(violation [rad], RMS true qdd while active [rad/s^2], sign changes/s, final gap [rad]).
-
-    Active: the row's own flag, or with ``margin`` the samples within it (h <= margin, as
-    ``analysis.metrics`` and the campaign count them).
-    """
+def metrics(log):
+    """(violation [rad], RMS true qdd while active [rad/s^2], sign changes/s, final gap [rad])."""
     q, qd, acc, active, _ = log.T
-    active = active.astype(bool) if margin is None else Q_MAX - q <= margin
+    active = active.astype(bool)
     moving = active & (np.abs(qd) > VEL_FLOOR)
     flips = np.count_nonzero(np.diff(np.sign(qd[moving])) != 0)
     return (max(0.0, float((q - Q_MAX).max())), float(np.sqrt(np.mean(acc[active] ** 2))),
@@ -91,29 +86,22 @@ def metrics(log, margin=None):
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_adaptive_gains_hold_the_bound_without_chattering(seed):
-    """RMS true qdd within the margin h_d (where the damper and viability act): adaptive gains
-    1.13 rad/s^2 (binding entry), 1.68 (the paper's activation at h_d), damper 3.1, viability
-    3.6. Over the adaptive row's whole active time the binding entry measures 4.3: it enters
-    0.45 rad out, while the task still accelerates the joint at up to 15 rad/s^2 towards the
-    bound, and cuts that acceleration (the step left by the rule: AdaptiveGains' docstring)."""
-    logs = {name: simulate(make(), seed)
-            for name, make in (("adaptive", lambda: AdaptiveGains(H_D)),
-                               ("paper", lambda: AdaptiveGains(H_D, activation="margin")),
-                               ("damper", lambda: VelocityDamper(H_D)),
-                               ("viability", lambda: Viability(H_D)))}
-    results = {name: metrics(log, H_D) for name, log in logs.items()}
+    results = {
+        name: metrics(simulate(make(), seed))
+        for name, make in (("adaptive", lambda: AdaptiveGains(H_D)),
+                           ("damper", lambda: VelocityDamper(H_D)),
+                           ("viability", lambda: Viability(H_D)))
+    }
     for name, (viol, rms, flips, gap) in results.items():
         print(f"{name:9s} violation {viol * 1e3:.3f} mrad  rms qdd {rms:.2f} rad/s^2  "
               f"sign changes {flips:.1f}/s  final gap {gap * 1e3:.3f} mrad")
-    print("adaptive over its whole active time:", metrics(logs["adaptive"]))
     viol_a, rms_a, flips_a, gap_a = results["adaptive"]
     assert viol_a <= 3 * NOISE  # holds the bound within the noise level
     assert 0.0 <= gap_a < 2e-3  # and reaches it (the target lies beyond)
-    # measured ratios: RMS adaptive/damper 0.37 (paper's rule 0.54), adaptive/viability 0.31
+    # measured ratios: RMS adaptive/damper 0.54, adaptive/viability 0.46
     print("rms ratios", rms_a / results["damper"][1], rms_a / results["viability"][1])
-    for rms in (rms_a, results["paper"][1]):
-        assert rms < 0.7 * results["damper"][1]
-        assert rms < 0.7 * results["viability"][1]
+    assert rms_a < 0.7 * results["damper"][1]
+    assert rms_a < 0.7 * results["viability"][1]
     # sign changes: adaptive 0/s, damper about 2/s, viability about 21/s
     assert results["viability"][2] > 5.0 and results["damper"][2] > 0.5
     assert flips_a <= 0.2 * min(results["damper"][2], results["viability"][2])
@@ -186,24 +174,22 @@ class Recorded:
 
 def test_a_fast_approach_on_a_weak_actuator_stops_within_the_budget():
     """A task aiming 1 rad beyond the bound (P 100, D 20) drives the joint at about 3.9 rad/s
-    towards it; the actuator gives at most 40 rad/s^2. The binding entry, with the robot's
-    figure in the rows (budget gains) or without it, starts decelerating where the margin's
-    gains start asking and asks at most a fraction of 40 (measured 6.6 and 8.6); the joint
-    stops at the bound (within the encoder's quantization). The paper's rule (activation at
-    h_d) without the figure asks about 1100 rad/s^2 at once, the actuator saturates and the
-    joint goes 0.24 rad past the bound."""
+    towards it; the actuator gives at most 40 rad/s^2. With the robot's figure in the rows,
+    the row activates where eq. 27 asks 40 (about 0.38 rad away, not at h_d = 0.1), asks at
+    most that (measured 40.3: the nonlinear gains grow after the latch) and the joint stops
+    at the bound (0.03 mrad, the encoder's quantization). Without it, eq. 27 at h_d asks
+    about 1100 rad/s^2, the actuator saturates and the joint goes 0.24 rad past the bound."""
     a_robot, drive = 40.0, {"P": 100.0, "D": 20.0, "target": Q_MAX + 1.0}
-    runs = {"budget": (Recorded(AdaptiveGains(H_D)), False),
-            "blind": (Recorded(AdaptiveGains(H_D)), True),
-            "paper": (Recorded(AdaptiveGains(H_D, activation="margin")), True)}
-    out = {}
-    for name, (rec, blind) in runs.items():
-        q, *_ = simulate(_blind(rec) if blind else rec, 0, a_robot=a_robot, **drive).T
-        out[name] = max(rec.asked), float((q - Q_MAX).max())
-        print(f"{name}: asked {out[name][0]:.1f}, violation {1e3 * out[name][1]:.2f} mrad")
-    for name in ("budget", "blind"):
-        assert out[name][0] <= 0.5 * a_robot and out[name][1] < RES
-    assert out["paper"][0] > 10 * a_robot and out["paper"][1] > 0.1
+    budget = Recorded(AdaptiveGains(H_D))
+    q, *_ = simulate(budget, 0, a_robot=a_robot, **drive).T
+    blind = Recorded(AdaptiveGains(H_D))
+    q_blind, *_ = simulate(_blind(blind), 0, a_robot=a_robot, **drive).T
+    asked, asked_blind = max(budget.asked), max(blind.asked)
+    viol, viol_blind = float((q - Q_MAX).max()), float((q_blind - Q_MAX).max())
+    print(f"budget: asked {asked:.1f}, violation {1e3 * viol:.2f} mrad; without: asked "
+          f"{asked_blind:.1f}, violation {1e3 * viol_blind:.1f} mrad")
+    assert asked <= 1.05 * a_robot and viol < RES  # within the encoder's resolution
+    assert asked_blind > 10 * a_robot and viol_blind > 0.1
 
 
 def _blind(recorded):

@@ -88,19 +88,19 @@ def test_violated_activation_recovers():
 
 def test_adaptive_rows_latch_and_reset():
     form = AdaptiveGains(0.04, xi=1.2, phi_p=10.0, phi_v=5.0)
-    out = form.rows(rows([0.2, 0.04], [-0.3, -0.2]), DT)  # 0.2: above the binding entry
+    out = form.rows(rows([0.05, 0.04], [-0.3, -0.2]), DT)
     assert list(out.active) == [False, True] and out.lower[0] == -np.inf
     kp0, kv0 = form.gains
     exp_kp, exp_kv = activation_gains(np.array([0.04]), np.array([-0.2]), 0.04, 1.2, 1.0)
     assert kv0[1] == pytest.approx(exp_kv[0]) and kp0[0] == 0.0
     # deeper and faster: gains are not recomputed, only the nonlinear factors grow (eqs. 28-29)
-    out = form.rows(rows([0.2, 0.02], [-0.3, -0.5], drift=0.7), DT)
+    out = form.rows(rows([0.05, 0.02], [-0.3, -0.5], drift=0.7), DT)
     assert out.kp[1] == pytest.approx(kp0[1] * (1 + 10.0 * 0.02))
     assert out.kv[1] == pytest.approx(kv0[1] * (1 + 5.0 * 0.02))
     assert out.lower[1] == pytest.approx(-out.kv[1] * -0.5 - out.kp[1] * 0.02 - 0.7)
-    form.rows(rows([0.2, 0.045], [0.0, 0.1]), DT)  # leaves the margin: reset
+    form.rows(rows([0.05, 0.045], [0.0, 0.1]), DT)  # leaves the margin: reset
     assert form.gains[1][1] == 0.0
-    form.rows(rows([0.2, 0.03], [0.0, -0.6]), DT)
+    form.rows(rows([0.05, 0.03], [0.0, -0.6]), DT)
     assert form.gains[1][1] == pytest.approx(activation_gains(
         np.array([0.03]), np.array([-0.6]), 0.04, 1.2, 1.0)[1][0])
     form.reset()
@@ -206,6 +206,29 @@ def test_activation_gains_are_capped_at_the_sampling_limit():
     np.testing.assert_allclose(kv, 2 / DT / (1 + np.sqrt(1 - 1.2**-2)))
 
 
+def test_deceleration_budget_activates_early_and_asks_for_a_max():
+    """With a_max, a fast approach activates where eq. 27 asks exactly the budget, not at h_d."""
+    a_max, h_d = 20.0, 0.04
+    form = AdaptiveGains(h_d, a_max=a_max)
+    h, hd = 0.3, -2.0  # hd^2 / h = 13 < 20: not yet
+    assert not form.rows(rows(h, hd), DT).active[0]
+    asked, h_on = [], None
+    while h > 0.0 and hd < -1e-3:
+        out = form.rows(rows(h, hd), DT)
+        if out.active[0]:
+            h_on = h if h_on is None else h_on
+            asked.append(out.lower[0])
+        hdd = out.lower[0] if out.active[0] else 0.0
+        hd += hdd * DT
+        h += hd * DT
+    assert h_on == pytest.approx(4.0 / a_max, abs=2.0 * DT)  # hd^2 / a_max = 0.2, not h_d
+    assert asked[0] == pytest.approx(a_max, rel=0.05)  # the first cycle past the trigger
+    assert max(asked) <= 1.05 * a_max  # and less after it
+    assert h > 0.0  # the ODE solution stays viable
+    # without the budget the same approach activates at h_d and asks hd^2 / h_d = 100
+    assert AdaptiveGains(h_d).rows(rows(h_d, -2.0), DT).lower[0] == pytest.approx(4.0 / h_d)
+
+
 def margin_gains(hd, h_d=0.04, a_max=np.inf):
     """The gains eq. 27 gives an approach at speed -hd on reaching the margin h_d."""
     kp, kv = activation_gains(np.array([h_d]), np.array([hd]), h_d, 1.2, 5.0, 1 / DT,
@@ -242,7 +265,7 @@ def test_binding_entry_starts_at_zero_and_stays_viable(hd0):
     h_d, s = 0.04, np.sqrt(1 - 1.2**-2)
     kp, kv = margin_gains(hd0)
     h_c = kv * -hd0 / kp
-    form = AdaptiveGains(h_d, phi_p=0.0, phi_v=0.0)
+    form = AdaptiveGains(h_d, phi_p=0.0, phi_v=0.0, activation="binding")
     h_on, asked, h, hd, h_min = free_approach(form, 1.3 * h_c, hd0, until=4.0)
     assert h_on == pytest.approx(h_c, abs=-hd0 * DT)  # the first cycle at or below h_c
     np.testing.assert_allclose(form.gains, ([kp], [kv]))
@@ -258,14 +281,14 @@ def test_binding_entry_starts_at_zero_and_stays_viable(hd0):
     # the paper's activation at h_d (a state first seen there) asks eq. 27 at once
     out = AdaptiveGains(h_d, phi_p=0.0, phi_v=0.0).rows(rows(h_d, hd0), DT)
     assert out.active[0] and out.lower[0] == pytest.approx(at_margin)
-    # as does the paper's rule alone ("margin"): the same coasting approach enters at h_d
-    paper = AdaptiveGains(h_d, phi_p=0.0, phi_v=0.0, activation="margin")
+    # as does the paper's rule (the default): the same coasting approach enters at h_d
+    paper = AdaptiveGains(h_d, phi_p=0.0, phi_v=0.0)
     h_on, asked, *_ = free_approach(paper, 1.3 * h_c, hd0, until=4.0)
     assert h_d - -hd0 * DT < h_on <= h_d and asked[0] >= at_margin  # at once, in one cycle
 
 
 def test_no_entry_above_the_margin_at_rest_or_receding():
-    form = AdaptiveGains(0.04)
+    form = AdaptiveGains(0.04, activation="binding")
     out = form.rows(rows([0.05, 0.05, 0.3], [0.0, 0.2, -0.3]), DT)
     assert not out.active.any()  # h_c = 0.179 for the approaching one
 
@@ -276,13 +299,13 @@ def test_deceleration_budget_holds_from_the_binding_entry():
     a_max, h_d = 20.0, 0.04
     kp, kv = margin_gains(-2.0, a_max=a_max)
     assert -kv * -2.0 - kp * h_d == pytest.approx(a_max)  # asks a_max at the margin
-    h_on, asked, h, hd, h_min = free_approach(AdaptiveGains(h_d, a_max=a_max), 2.0, -2.0,
-                                              until=5.0)
+    form = AdaptiveGains(h_d, a_max=a_max, activation="binding")
+    h_on, asked, h, hd, h_min = free_approach(form, 2.0, -2.0, until=5.0)
     assert h_on == pytest.approx(kv * 2.0 / kp, abs=2.0 * DT) and h_on > 1.0
     assert asked[0] <= kp * 2.0 * DT and asked.max() <= a_max
     assert h_min > 0.0 and h < 1e-3
     # a state first seen inside the margin already, too close for eq. 27: the budget's gains
-    out = AdaptiveGains(h_d, a_max=a_max).rows(rows(0.02, -2.0), DT)
+    out = AdaptiveGains(h_d, a_max=a_max, activation="binding").rows(rows(0.02, -2.0), DT)
     assert out.active[0] and out.lower[0] == pytest.approx(a_max, rel=0.05)
 
 
@@ -440,16 +463,14 @@ def test_the_robots_figure_and_the_user_override_take_the_smaller():
         == kv_with(30.0, 3.0) < kv_with(30.0, np.inf)
 
 
-def test_the_robots_figure_moves_the_binding_entry():
-    """The binding entry reads the rows' a_max as it reads the parameter."""
-    kp, kv = margin_gains(-2.0, a_max=20.0)
-    h_c = kv * 2.0 / kp
-    assert h_c > 1.0  # against 0.179 without the budget
-    c = dataclasses.replace(rows(1.01 * h_c, -2.0), a_max=np.array([20.0]))
-    assert not AdaptiveGains(0.04).rows(c, DT).active[0]
+def test_the_robots_figure_activates_fast_approaches_early():
+    """The early-activation rule reads the rows' a_max as it read the parameter."""
     form = AdaptiveGains(0.04)
-    out = form.rows(dataclasses.replace(c, h=np.array([0.99 * h_c])), DT)
-    assert out.active[0] and form.gains[1][0] == pytest.approx(kv)
+    c = dataclasses.replace(rows(0.3, -2.0), a_max=np.array([20.0]))  # hd^2 / h = 13 < 20
+    assert not form.rows(c, DT).active[0]
+    c = dataclasses.replace(rows(0.19, -2.0), a_max=np.array([20.0]))  # 21 > 20
+    out = form.rows(c, DT)
+    assert out.active[0] and out.lower[0] == pytest.approx(20.0)  # eq. 27 asks 21: gentler
 
 
 def test_a_row_the_robot_cannot_decelerate_is_asked_nothing():
@@ -462,3 +483,15 @@ def test_a_row_the_robot_cannot_decelerate_is_asked_nothing():
     assert np.all(asked(h0, hd0, kp, kv) <= 0.0)
     np.testing.assert_array_equal(kv[1:], 0.0)
     assert kv[0] == activation_gains(h0, hd0, 0.04, 1.2, 5.0, 1 / DT)[1][0] > 0.0
+
+
+def test_the_robots_figure_moves_the_binding_entry():
+    """The binding entry reads the rows' a_max as it reads the parameter."""
+    kp, kv = margin_gains(-2.0, a_max=20.0)
+    h_c = kv * 2.0 / kp
+    assert h_c > 1.0  # against 0.179 without the budget
+    c = dataclasses.replace(rows(1.01 * h_c, -2.0), a_max=np.array([20.0]))
+    assert not AdaptiveGains(0.04, activation="binding").rows(c, DT).active[0]
+    form = AdaptiveGains(0.04, activation="binding")
+    out = form.rows(dataclasses.replace(c, h=np.array([0.99 * h_c])), DT)
+    assert out.active[0] and form.gains[1][0] == pytest.approx(kv)

@@ -174,7 +174,6 @@ def test_a_fast_joint_limit_approach_with_a_budget_does_not_chatter(tmp_path_fac
     raw = yaml.safe_load(open(f"{SCENARIOS}/joint_limit_fast_approach.yaml"))
     budget = run(tmp_path_factory, "joint_limit_fast_approach", "adaptive_gains")
     del raw["formulations"]["adaptive_gains"]["a_max"]
-    raw["formulations"]["adaptive_gains"]["activation"] = "margin"  # the paper's rule
     out = tmp_path_factory.mktemp("joint_limit_fast_approach_paper")
     run_in_process(parse_scenario(raw, "adaptive_gains"), out)
     paper = analyze_run(out)
@@ -199,8 +198,7 @@ def test_a_hand_driven_into_the_torso_does_not_topple_the_robot(tmp_path_factory
 
     Measured (lockstep, adaptive): with balance off the base pitches back and the robot falls
     (1.6 m drop, velocity damper too); with the default balance constraint the base leans
-    back and stays: 5.3 deg, the hand held 53-61 mm outside delta_min by the row, in the QP
-    from 0.13 m out (binding entry); 3.0 deg, 33-40 mm with the paper's activation at h_d.
+    5.5 deg back and stays, the hand held 14-26 mm outside delta_min.
     """
     a = run(tmp_path_factory, "hand_into_torso", "adaptive_gains")
     q = a.run.truth.q
@@ -211,7 +209,4 @@ def test_a_hand_driven_into_the_torso_does_not_topple_the_robot(tmp_path_factory
           f"QP failures {a.metrics.qp_failures}")
     assert a.metrics.qp_failures == 0
     assert drop < 0.05 and tilt < 10.0
-    assert r.max_violation <= 2e-3
-    row = next(log for name, log in a.run.controller_rows.items()
-               if name.startswith("hand_torso"))
-    assert np.count_nonzero(row.active) * np.median(np.diff(row.t)) > 1.0  # in the QP > 1 s
+    assert r.time_active > 1.0 and r.max_violation <= 2e-3

@@ -147,10 +147,10 @@ def _kept(values: np.ndarray) -> np.ndarray:
 class AdaptiveGains(Formulation):
     r"""The paper's formulation: a 2nd-order ODI with gains adapted at activation.
 
-    A POSITION row activates when ``h <= h_d``, or above the margin where its bound starts
-    binding (below); its gains (Kp, Kv) are computed then by :func:`activation_gains` (eq. 27)
-    and kept while the row stays active. While active, the nonlinear gains of eqs. 28-29
-    apply (depth clipped at 0 above the margin):
+    A POSITION row activates when ``h <= h_d``, or (``activation: binding``) above the
+    margin where its bound starts binding (below); its gains (Kp, Kv) are computed then by
+    :func:`activation_gains` (eq. 27) and kept while the row stays active. While active, the
+    nonlinear gains of eqs. 28-29 apply (depth clipped at 0 above the margin):
 
     .. math:: J \dot v \geq -K_v [1 + \varphi_v (h_d - h)]\, \dot h
         - K_p [1 + \varphi_p (h_d - h)]\, h - \text{drift}
@@ -193,7 +193,10 @@ class AdaptiveGains(Formulation):
     ``scenarios/hand_into_torso.yaml``) is held further out (53-61 mm, base tilt 5.3 deg,
     against 33-40 mm and 3.0 deg). Measured on that campaign: HF chattering median
     adaptive/damper 0.155 -> 0.037 within h_d (0.108 over the rows' whole time in the QP);
-    IV-A (lockstep) 15.2 -> 5.9 mm/s^2, still 0 violation.
+    IV-A (lockstep) 15.2 -> 5.9 mm/s^2, still 0 violation. It is opt-in
+    (``activation: binding``; default ``margin``, the paper's rule) until the slow
+    convergence is dealt with: on G1 and Talos (``tests/robots``) the driven rows do not
+    reach their bound within the scenarios' duration.
 
     **Moving bounds.** With h = value - delta(t), hd carries -delta-dot and the drift
     -delta-ddot (the geometry's rows): the ODI :math:`\ddot h + K_v \dot h + K_p h \geq 0` is
@@ -239,14 +242,22 @@ class AdaptiveGains(Formulation):
     the robot's figure coming with the rows (``ConstraintRows.a_max``, from the torque
     limits, the joint-space inertia and, for CoM rows, the ZMP's room in the support polygon:
     :mod:`controller_pkg.constraints.acceleration_capacity`), the ``a_max`` parameter an
-    override that may only lower it. Every latch keeps within it: the binding entry's gains
-    ask at most a_max at (h_d, hd), hence at any entry state between h_d and h_c (the ask
-    -Kv hd - Kp h falls as h grows; it replaces the earlier "activate when hd^2 >= a_max h"
-    rule, which fired only below h_c); where the latch state is already too close for eq. 27
-    (a bound event at h0 ~ 0 approaching, an approach starting inside the margin), the gains
-    are lowered to the gentlest that ask a_max, and the row overshoots the bound by about
-    :math:`1.56\,(\dot h_0^2 / (2 a_{max}) - h_0)` instead of asking the robot for what it
-    does not have (:func:`activation_gains`).
+    override that may only lower it. Two rules keep it:
+
+    - activate early: a row approaching from above the margin activates when
+      :math:`\dot h^2 \geq a_{max} h`, the first cycle at which waiting longer would ask for
+      more than a_max (no gains at h0 = h_d do better: for lambda_2 < hd0/h0 the deceleration
+      at activation is at least hd0^2 / h0 until r > r0 (1 + s) / (1 - s); for lambda_2 >
+      hd0/h0 the ODE solution crosses 0); eq. 27 at that state asks exactly a_max, with a
+      gentler slope |lambda_2| = a_max / |hd0|. Such a row stays active while h <= its
+      activation height. (With the binding entry the margin gains are the budget's, so they
+      ask at most a_max at (h_d, hd), hence at any entry state between h_d and h_c: the ask
+      -Kv hd - Kp h falls as h grows; the entry then fires first, h_c >= hd^2 / a_max);
+    - latch within the budget: where the latch state is already too close for eq. 27 (a
+      bound event at h0 ~ 0 approaching, an approach faster than the early rule could see),
+      the gains are lowered to the gentlest that ask a_max, and the row overshoots the bound
+      by about :math:`1.56\,(\dot h_0^2 / (2 a_{max}) - h_0)` instead of asking the robot for
+      what it does not have (:func:`activation_gains`).
 
     VELOCITY rows use eq. 23 with this formulation's gamma, always active:
     :math:`J \dot v \geq -\gamma h - \text{drift}`.
@@ -263,8 +274,8 @@ class AdaptiveGains(Formulation):
             2 s in closed loop on JVRC-1, where 1 1/s left it halfway after 3 s.
         a_max: deceleration budget of every row in [unit/s^2], > 0, an override of the
             robot's figure that may only lower it (inf: the robot's figure alone).
-        activation: ``"binding"`` (default: the binding entry, then h <= h_d) or
-            ``"margin"`` (the paper's rule, h <= h_d only), for comparisons.
+        activation: ``"margin"`` (default: the paper's h <= h_d, with the budget's early
+            activation) or ``"binding"`` (the binding entry first; opt-in, see its price).
     """
 
     formulation_name = "adaptive_gains"
@@ -273,7 +284,7 @@ class AdaptiveGains(Formulation):
     def __init__(
         self, h_d: float, *, xi: float = 1.2, phi_p: float | None = None,
         phi_v: float | None = None, gamma: float = 10.0, rate_min: float = 5.0,
-        a_max: float = np.inf, activation: str = "binding",
+        a_max: float = np.inf, activation: str = "margin",
     ):
         for field, value, ok, rng in (
             ("h_d", h_d, np.isfinite(h_d) and h_d > 0.0, "> 0"),
@@ -303,7 +314,7 @@ class AdaptiveGains(Formulation):
         check_keys(cfg, ("h_d", "xi", "phi_p", "phi_v", "gamma", "rate_min", "a_max",
                          "activation"), name)
         h_d = get_float(cfg, "h_d", name, low=0.0, low_open=True)
-        activation = cfg.get("activation", "binding")
+        activation = cfg.get("activation", "margin")
         _binding_entry(activation, name)  # named after the config's section
         return cls(
             h_d,
@@ -349,7 +360,10 @@ class AdaptiveGains(Formulation):
         a_max = np.broadcast_to(self.a_max if c.a_max is None else
                                 np.minimum(c.a_max, self.a_max), (m,))
         entering = np.zeros(m, dtype=bool)
-        idx = np.flatnonzero((hd < 0.0) & ~inside) if self.binding_entry else ()
+        approaching = (hd < 0.0) & ~inside
+        if approaching.any():  # early activation: eq. 27 would ask more than a_max later
+            inside |= approaching & (hd * hd >= a_max * h)
+        idx = np.flatnonzero(approaching & ~inside) if self.binding_entry else ()
         if len(idx):  # the highest entry any gains give: rate_min's or the budget's
             v, s = -hd[idx], np.sqrt(1.0 - self.xi**-2)
             budget = np.divide(4.0 * self.xi**2 * v * v, a_max[idx],
