@@ -7,6 +7,10 @@ issue's targets for adaptive gains, with the wall time and the machine's load.
 
     source ros_ws/env.sh
     python tests/bench/bench_campaign.py [--n 30] [--seed 0] [--duration 4] [--out DIR]
+        [--activation binding]
+
+``--activation binding`` runs every adaptive-gains row with the binding entry instead of the
+paper's activation at the margin (the default).
 """
 
 import argparse
@@ -24,10 +28,14 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--duration", type=float, default=4.0)
     parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--activation", choices=("margin", "binding"), default=None,
+                        help="adaptive gains' activation rule in every scenario (default: "
+                             "as drawn, the paper's margin rule)")
     args = parser.parse_args()
     load = os.getloadavg()[0]
     campaign = run_campaign(args.n, args.seed, args.duration,
-                            progress=lambda line: print(line, flush=True))
+                            progress=lambda line: print(line, flush=True),
+                            activation=args.activation)
     print(campaign.text())
     walls = [s.wall_time for s in campaign.scores]
     print(f"\n{len(campaign.scores)} runs of {args.duration:g} s in {campaign.wall_time:.0f} s "

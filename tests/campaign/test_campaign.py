@@ -249,3 +249,22 @@ def test_run_campaign_rejects_bad_arguments(capsys):
 
     assert main(["--n", "0", "--quiet"]) == 2
     assert "n" in capsys.readouterr().err
+
+
+def test_an_activation_rule_given_to_the_campaign_reaches_every_adaptive_row():
+    from controller_pkg.campaign.campaign import _with_activation
+
+    def adaptive(tree):
+        if isinstance(tree, dict):
+            yield from ([tree] if tree.get("type") == "adaptive_gains" else [])
+            for v in tree.values():
+                yield from adaptive(v)
+        elif isinstance(tree, list):
+            for v in tree:
+                yield from adaptive(v)
+
+    for g in generate(len(SCENARIO_CLASSES), 0, 2.0):
+        out = _with_activation(g.raw, "binding")
+        assert list(adaptive(out)) and all(f["activation"] == "binding" for f in adaptive(out))
+        assert not any("activation" in f for f in adaptive(g.raw))  # the draw is untouched
+        parse_scenario(out, "adaptive_gains")  # still a valid scenario

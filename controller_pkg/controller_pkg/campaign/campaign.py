@@ -60,7 +60,8 @@ class Campaign:
 def run_campaign(n: int, seed: int, duration: float = 4.0,
                  formulations: Sequence[str] = CAMPAIGN_FORMULATIONS,
                  classes: tuple[str, ...] | None = None,
-                 progress: Callable[[str], None] | None = None) -> Campaign:
+                 progress: Callable[[str], None] | None = None,
+                 activation: str | None = None) -> Campaign:
     """Draw ``n`` scenarios (:func:`generate`) and run each with every formulation.
 
     Args:
@@ -70,6 +71,9 @@ def run_campaign(n: int, seed: int, duration: float = 4.0,
         formulations: the formulations each scenario is run with.
         classes: the scenario classes (default all).
         progress: called with a line after each run.
+        activation: the adaptive-gains activation rule of every adaptive_gains formulation in
+            the scenarios ("margin", the paper's and the default, or "binding"; see
+            :class:`~controller_pkg.formulations.adaptive_gains.AdaptiveGains`); None: as drawn.
 
     Raises:
         ConfigurationError: bad arguments or a scenario that does not build.
@@ -78,11 +82,24 @@ def run_campaign(n: int, seed: int, duration: float = 4.0,
     drawn = generate(n, seed, duration, classes)
     scores = []
     for i, g in enumerate(drawn):
+        raw = g.raw if activation is None else _with_activation(g.raw, activation)
         for f in formulations:
-            score = score_run(run_lockstep(parse_scenario(g.raw, f)), g.scenario_class,
+            score = score_run(run_lockstep(parse_scenario(raw, f)), g.scenario_class,
                               g.compatible)
             scores.append(score)
             if progress:
                 progress(f"[{i + 1}/{len(drawn)}] {g.name} {f}: fell {score.fell}, QP failures "
                          f"{score.qp_failures}, {score.wall_time:.1f} s")
     return Campaign(seed, tuple(drawn), tuple(scores), time.perf_counter() - t0)
+
+
+def _with_activation(tree, activation: str):
+    """A copy of a scenario tree whose adaptive_gains formulations use ``activation``."""
+    if isinstance(tree, dict):
+        out = {k: _with_activation(v, activation) for k, v in tree.items()}
+        if out.get("type") == "adaptive_gains":
+            out["activation"] = activation
+        return out
+    if isinstance(tree, list):
+        return [_with_activation(v, activation) for v in tree]
+    return tree
