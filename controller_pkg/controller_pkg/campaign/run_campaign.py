@@ -39,13 +39,19 @@ def main(argv: list[str] | None = None) -> int:
                         help="scenario classes to draw from (default all)")
     parser.add_argument("--out", type=Path, default=None,
                         help="folder for scores.json, claims.md and the scenarios")
+    parser.add_argument("--activation", choices=("margin", "binding"), default=None,
+                        help="activation rule of every adaptive-gains row (default: as drawn, "
+                             "the paper's margin rule; binding: the binding entry, see "
+                             "formulations/adaptive_gains.py; the scenarios written to --out "
+                             "are as drawn)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     args = parser.parse_args(argv)
     try:
         campaign = run_campaign(
             args.n, args.seed, args.duration, args.formulations,
             tuple(args.classes) if args.classes else None,
-            None if args.quiet else lambda line: print(line, flush=True))
+            None if args.quiet else lambda line: print(line, flush=True),
+            activation=args.activation)
     except ConfigurationError as exc:
         print(f"run_campaign: error: {exc}", file=sys.stderr)
         return 2
