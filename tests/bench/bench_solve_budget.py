@@ -16,6 +16,7 @@ what the solves of the run cost (least squares), and the load.
 """
 
 import argparse
+import gc
 import os
 import time
 
@@ -147,6 +148,13 @@ def main() -> None:
     args = parser.parse_args()
     times = SolveTimes()
     runs = cases(args.incompatible, args.duration)
+    # no cyclic garbage collection inside the runs (collected between them): a full collection
+    # of this process's objects (82 ms of CPU) or a second-generation one (1.5-3 ms) landed
+    # inside a timed cycle now and then and was read as the solver's (cycles of 11.8 and
+    # 52.9 ms of "solver" CPU); the nodes freeze their start-up objects and collect rarely
+    gc.collect()
+    gc.freeze()
+    gc.disable()
     variants = {"before": {"time_budget": 0.0}, "after": {},
                 "after, wall clock": {"wall_clock": "on"}}
     per = {(c, v): [] for c in runs for v in variants}
@@ -160,6 +168,7 @@ def main() -> None:
                 scenario = parse_scenario({**raw, "controller": {
                     **raw["controller"], "qp": {**raw["controller"].get("qp", {}), **qp}}})
                 run = run_lockstep(scenario)
+                gc.collect()
                 wall, used, model = times.take()
                 per[case, variant].append(wall)
                 cpu[case, variant].append(used)

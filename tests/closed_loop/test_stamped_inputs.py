@@ -125,8 +125,8 @@ def test_a_cycle_uses_the_imu_sample_of_its_own_state(ros_context, executor):
 
 
 def test_a_state_whose_imu_sample_does_not_come_runs_after_imu_timeout(ros_context, executor):
-    """An IMU that stops must not stall the loop: the state runs with the last sample after
-    ``imu_timeout`` (default in real time: half a period), counted as stale."""
+    """An IMU that stops must not stall the loop: the state runs with the last sample at the
+    second check after it came (every ``imu_timeout``, 0.1 s in real time), counted as stale."""
     import time
 
     ctl, robot = setup(ros_context, executor)
@@ -140,4 +140,4 @@ def test_a_state_whose_imu_sample_does_not_come_runs_after_imu_timeout(ros_conte
     print(f"answered after {1e3 * waited:.1f} ms without its IMU sample")
     assert ctl.imu_stale == 1
     assert abs(_roll(ctl) - 0.02) < 1e-6  # the last sample's tilt
-    assert waited >= 0.5 * PERIOD_NS * 1e-9
+    assert 0.1 <= waited  # it did wait for its sample

@@ -31,7 +31,7 @@ class FakeSolver:
 
     def __init__(self, cold=False):
         self.cold, self.cap = cold, None
-        self.last_iterations, self.last_solve_time = 0, 0.0
+        self.last_iterations, self.last_solve_time, self.last_solve_cpu = 0, 0.0, 0.0
 
     def will_initialise(self, shape):
         return self.cold
@@ -39,8 +39,9 @@ class FakeSolver:
     def set_outer_cap(self, cap):
         self.cap = cap
 
-    def run(self, iterations, seconds=0.0):
+    def run(self, iterations, seconds=0.0, cpu=None):
         self.last_iterations, self.last_solve_time = iterations, seconds
+        self.last_solve_cpu = seconds if cpu is None else cpu
         self.cold = False
 
 
@@ -101,6 +102,21 @@ def test_the_wall_clock_learns_the_slowdown_in_real_time_only():
             s.run(5, seconds=10 * (1e-7 * 200 + 5 * 1e-8 * 200))
         assert (caps[-1] < caps[0] / 5) is wall
         assert budget.slowdown == (pytest.approx(10.0, rel=0.2) if wall else 1.0)
+
+
+def test_a_preempted_solve_does_not_shrink_the_next_caps():
+    """The slowdown is the solves' CPU time against the prediction: a solve that waited 10x
+    its work for a core (wall) while working at the predicted speed (CPU) teaches nothing."""
+    budget = SolveBudget(0.004, wall_clock=True, costs=COSTS)
+    shape, caps = (10, 5, 15), []
+    predicted = 1e-7 * 200 + 5 * 1e-8 * 200
+    for _ in range(10):
+        budget.start()
+        s = FakeSolver()
+        assert budget.admit(s, shape)
+        caps.append(s.cap)
+        s.run(5, seconds=10 * predicted, cpu=predicted)
+    assert caps[-1] == caps[0] and budget.slowdown == pytest.approx(1.0)
 
 
 def test_the_wall_clock_refuses_a_solve_once_the_cycle_has_spent_it():

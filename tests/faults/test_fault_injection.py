@@ -186,20 +186,23 @@ def test_imu_reports_a_tilt_that_is_not_there(ros_context, executor, degrees):
 @pytest.mark.parametrize(("mode", "periods"), [("lockstep", 10), ("realtime", 200)])
 def test_imu_that_stops_does_not_stall_the_loop(ros_context, executor, mode, periods):
     """The IMU stops publishing (a dead driver) while the joint states go on: each state waits
-    for its sample at most ``imu_timeout`` (0.25 s in lockstep, half a period in real time),
-    then runs with the last one, counted; the loop keeps going and the robot up. (Before, a
-    lockstep loop stopped for good: the simulator waited for the answer to a state that
-    waited for its IMU sample.)"""
+    for its sample at most two ``imu_timeout`` checks (0.15 s each in lockstep; in real time
+    the next state comes first), then runs with the last one, counted; the loop keeps going and
+    the robot up. (Before, a lockstep loop advanced only at the simulator's lockstep timeout,
+    every command too late: the simulator waited for the answer to a state that waited for its
+    IMU sample.)"""
     loop, wire = start(ros_context, executor,
                        sim_params=None if mode == "lockstep" else {"mode": mode})
     node = loop.sim
     publish = node._pub_imu.publish
     t0 = node.steps + 10
     node._pub_imu.publish = lambda m: None if t0 <= node.steps < t0 + periods else publish(m)
-    before = status(loop).imu_stale
+    before, sim_missed = status(loop).imu_stale, node.missed_deadlines
     assert loop.run_for(0.1 + periods * DT + 0.5, timeout=30.0)
     s = status(loop)
     stale = s.imu_stale - before
+    if mode == "lockstep":  # answered before the simulator's lockstep timeout (2 s here)
+        assert node.missed_deadlines == sim_missed
     print(f"{mode}: {stale} cycles with a stale IMU sample of {periods} without one")
     # every state of the gap in lockstep (before: none, the loop stalled); in real time a
     # loaded machine makes the loop skip states (87-156 of 200 cycles ran in three runs at a

@@ -68,6 +68,9 @@ class ProxQpSolver(QpSolver):
         self.last_iterations = 0
         self.last_outer_iterations = 0
         self.last_solve_time = 0.0
+        #: CPU time of the last solve (this thread's) [s]: the solver's work, without the
+        #: time the process waited for a core
+        self.last_solve_cpu = 0.0
 
     def reset(self) -> None:
         """See :meth:`QpSolver.reset`."""
@@ -107,7 +110,7 @@ class ProxQpSolver(QpSolver):
         The solver is reset after a failure (the next solve initialises it), except when it
         ran out of iterations with a finite iterate.
         """
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         shape = (H.shape[0], A.shape[0], C.shape[0])
         reinit = self._qp is None or shape != self._shape
         if reinit:
@@ -126,6 +129,7 @@ class ProxQpSolver(QpSolver):
         self.last_iterations = int(res.info.iter)
         self.last_outer_iterations = int(res.info.iter_ext)
         self.last_solve_time = time.perf_counter() - t0
+        self.last_solve_cpu = time.thread_time() - c0
         # a NaN or Inf makes the sum non-finite (cheaper than np.isfinite(x).all())
         finite = math.isfinite(x.sum())
         if status != _SOLVED or not finite:

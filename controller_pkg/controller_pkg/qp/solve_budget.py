@@ -19,8 +19,12 @@ dense on JVRC-1's QPs on a 2-core machine under a load of 4-6
 update + solve set-up 12-28 ns, an initialisation about 90 ns (0.5-0.9 ms).
 
 In real time (``wall_clock``) the wall clock caps too: the same prediction, scaled by how much
-slower than predicted the last solves actually ran (the machine's load), against the time
-elapsed since the cycle started. The cap is a prediction: a solve can overrun it by about one
+slower than predicted the last solves' CPU time ran (the machine's speed under its load), against
+the wall time elapsed since the cycle started. The slowdown is learnt from CPU time, not wall
+time: a solve preempted for milliseconds (which no cap can prevent) said nothing about the speed
+of the next ones, and learnt from its wall time it shrank their caps for tens of cycles (a
+real-time IV-A run held a command at an activation that way, the hard QP capped short of the
+iterations it needed). The cap is a prediction: a solve can overrun it by about one
 outer iteration, or by its outer iterations taking more inner ones than predicted (at most
 ``(max_iter_in + 1) / inner_per_outer`` times its part; the later solves of the cycle are
 charged what it really did). A solve that cannot get one outer iteration is not started
@@ -151,6 +155,6 @@ class SolveBudget:
         predicted = fixed + per_iteration * solver.last_iterations
         self._spent += predicted
         if self.wall_clock:
-            ratio = solver.last_solve_time / predicted
+            ratio = solver.last_solve_cpu / predicted
             ratio = min(max(ratio, SLOWDOWN_RANGE[0]), SLOWDOWN_RANGE[1])
             self.slowdown += SLOWDOWN_RATE * (ratio - self.slowdown)

@@ -119,12 +119,14 @@ class QpControllerNode(Node):
         self.imu_stamp = None  # (sec, nanosec) of self.imu
         self.pending = None  # a joint state waiting for its IMU sample
         self.imu_stale = 0  # cycles run with an IMU sample older than their state
-        # an IMU that stops (a dead driver, a lost link) must not stall the loop: a state
-        # waits for its sample this long at most (a timer armed while one is pending)
+        # an IMU that stops (a dead driver, a lost link) must not stall the loop: a check every
+        # imu_timeout runs a state still pending since the previous check (it waited between
+        # one and two periods); a periodic timer, not one armed each cycle (arming and
+        # cancelling wakes the executor's timer thread twice a cycle)
         timeout = self.get_parameter("imu_timeout").value or (
-            0.25 if self.get_parameter("lockstep").value else 0.5 * self.dt)
-        self._imu_wait = self.create_timer(timeout, self._on_imu_timeout)
-        self._imu_wait.cancel()
+            0.15 if self.get_parameter("lockstep").value else 0.1)
+        self._pending_at_check = None
+        self._imu_wait = self.create_timer(timeout, self._on_imu_check)
         self.schedule = EventSchedule()
         self.faults = FaultLog(self.options["log_throttle"])
         self.resets = 0
@@ -220,9 +222,11 @@ class QpControllerNode(Node):
             "reproducible lockstep run); false: with the latest sample (an IMU slower than the "
             "joint states)", read_only=False))
         self.declare_parameter("imu_timeout", 0.0, desc(
-            "wall time a joint state waits for its IMU sample (sync_imu) before its cycle runs "
-            "with the latest one, counted as imu_stale [s]; 0: half a period in real time, "
-            "0.25 s in lockstep (half the simulator's default lockstep.timeout)", 0.0, 1.0))
+            "period of the check for a joint state waiting for its IMU sample (sync_imu): one "
+            "still waiting at the next check runs with the latest sample, counted as imu_stale "
+            "(it waited one to two periods) [s]; 0: 0.15 s in lockstep (the simulator's "
+            "lockstep.timeout is 0.5 s), 0.1 s in real time (where the next joint state runs it "
+            "first)", 0.0, 1.0))
         self.declare_parameter("command_interface", "joint_commands", desc(
             f"where commands go: {' or '.join(INTERFACES)} (a ros2_control "
             "forward_command_controller: Float64MultiArray of q* on forward_command.topic)"))
@@ -354,15 +358,16 @@ class QpControllerNode(Node):
         pending = self.pending
         if pending is not None and self.imu_stamp >= _key(pending):
             self.pending = None
-            self._imu_wait.cancel()
             self._cycle(pending)
 
-    def _on_imu_timeout(self):
-        """The IMU sample of the pending state did not come in time: run it with the last."""
-        self._imu_wait.cancel()
-        pending, self.pending = self.pending, None
-        if pending is None:
+    def _on_imu_check(self):
+        """A state pending since the last check has waited too long: run it with the last IMU."""
+        pending = self.pending
+        key = None if pending is None else _key(pending)
+        if key is None or key != self._pending_at_check:
+            self._pending_at_check = key  # (by stamp: a reader may reuse its sample object)
             return
+        self.pending = self._pending_at_check = None
         self.imu_stale += 1
         self._warn(f"no /imu sample for the joint state of t = {_ns(_key(pending)) * 1e-9:.3f} s "
                    f"within {self._imu_wait.timer_period_ns * 1e-9:g} s: its cycle runs with "
@@ -504,7 +509,6 @@ class QpControllerNode(Node):
             self._cycle(pending)
         if self.options["sync_imu"] and (self.imu_stamp is None or self.imu_stamp < key):
             self.pending = msg  # answered when its IMU sample comes (or with the next state)
-            self._imu_wait.reset()
             return
         self._cycle(msg)
 
