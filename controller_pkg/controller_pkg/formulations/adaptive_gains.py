@@ -387,10 +387,11 @@ class AdaptiveGains(Formulation):
         new = inside & (~self._active | moved) | entering
         new |= inside & self._approach & (hd >= 0.0)  # caught up (class docstring)
         if new.any():
-            d = depth[new]
-            self._kp0[new], self._kv0[new] = activation_gains(
-                h[new], hd[new], self.h_d, self.xi, self.rate_min, 1.0 / dt,
-                a_max[new], (1.0 + self.phi_p * d, 1.0 + self.phi_v * d),
+            latch = new & ~entering  # (the entering rows' gains are the margin's, above)
+            d = depth[latch]
+            self._kp0[latch], self._kv0[latch] = activation_gains(
+                h[latch], hd[latch], self.h_d, self.xi, self.rate_min, 1.0 / dt,
+                a_max[latch], (1.0 + self.phi_p * d, 1.0 + self.phi_v * d),
             )
             if entering.any():
                 self._kp0[idx], self._kv0[idx] = kp_e, kv_e
