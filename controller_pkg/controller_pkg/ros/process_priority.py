@@ -12,12 +12,68 @@ processes some CPU should a loop never block.
 The policy is set on the process right after it is started, before it creates its threads
 (DDS, pacing), which inherit it. Without the privilege (``EPERM``: not root, no
 ``CAP_SYS_NICE``, no rtprio limit) the process runs at normal priority and the caller is told.
+
+A run's nodes started while another run plays (``run_scenario --formulation a,b,c``) start in
+the background (:func:`make_background`, nice 19): their start-up (imports, models, about
+2.5 CPU-s) then takes the core the playing loop leaves idle rather than half of the loop's
+own; when their turn comes, :func:`promote` gives every thread of theirs its run's priority
+(nice 0, or SCHED_FIFO in real time), which needs the privilege too. Without it
+(:func:`can_promote`) they start at normal priority, as before.
 """
 
 import os
 
 #: SCHED_FIFO priority of the loop's processes in real-time runs (1-99; ros2_control uses 50).
 DEFAULT_PRIORITY = 50
+
+
+#: Nice value of a run's nodes while they start beside another run's loop.
+BACKGROUND_NICE = 19
+
+
+def can_promote() -> bool:
+    """Whether this process may raise a process's priority back (root or RLIMIT_NICE >= 20)."""
+    import resource
+
+    return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_NICE)[0] >= 20
+
+
+def make_background(pid: int) -> str:
+    """Run process ``pid`` (and the threads it creates from now on) at nice 19.
+
+    Returns:
+        "" when done, otherwise why not (it keeps its priority).
+    """
+    try:
+        os.setpriority(os.PRIO_PROCESS, pid, BACKGROUND_NICE)
+    except OSError as exc:
+        return f"nice {BACKGROUND_NICE} refused ({exc.strerror})"
+    return ""
+
+
+def promote(pid: int, priority: int = 0) -> str:
+    """Give every thread of process ``pid`` nice 0, or SCHED_FIFO ``priority`` if > 0.
+
+    Linux keeps the policy and the nice value per thread, and a process's DDS threads exist
+    once it started: each one (``/proc/<pid>/task``) is set.
+
+    Returns:
+        "" when granted, otherwise why not (for the first thread refused).
+    """
+    try:
+        threads = [int(t) for t in os.listdir(f"/proc/{pid}/task")]
+    except OSError as exc:
+        return f"its threads are not readable ({exc.strerror})"
+    for tid in threads:
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, 0)
+            if priority:
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+        except ProcessLookupError:
+            continue  # the thread ended meanwhile
+        except OSError as exc:
+            return f"priority {priority or 'nice 0'} refused ({exc.strerror})"
+    return ""
 
 
 def make_realtime(pid: int, priority: int = DEFAULT_PRIORITY) -> str:

@@ -37,7 +37,13 @@ from constraint_msgs.msg import BoundCommand, ControllerStatus
 from controller_pkg.errors import ConfigurationError
 from controller_pkg.qp.proxsuite_build import REPRODUCIBLE_ENV
 from controller_pkg.ros.executors import make_executor
-from controller_pkg.ros.process_priority import DEFAULT_PRIORITY, make_realtime
+from controller_pkg.ros.process_priority import (
+    DEFAULT_PRIORITY,
+    can_promote,
+    make_background,
+    make_realtime,
+    promote,
+)
 from controller_pkg.ros.stop_signals import StopSignals
 from controller_pkg.scenario import Scenario, load_scenario, node_parameters
 
@@ -418,6 +424,7 @@ class ProcessRun:
         self.files = prepare_output(scenario, out, force)["files"]
         self.procs: dict[str, subprocess.Popen] = {}
         self.context = self.player = self.executor = None
+        self.background = False  # started at nice 19 beside another run (launch)
 
     def _cmd(self, exe: str) -> list[str]:
         path = shutil.which(exe)
@@ -425,16 +432,39 @@ class ProcessRun:
             raise FileNotFoundError(f"{exe} is not on PATH: source ros_ws/env.sh first")
         return [path, "--ros-args", "--params-file", str(self.files[exe])]
 
-    def launch(self) -> None:
-        """Start the nodes (returns at once)."""
+    def launch(self, background: bool = False) -> None:
+        """Start the nodes (returns at once).
+
+        Args:
+            background: another run plays meanwhile: the nodes start at nice 19 and get their
+                priority at :meth:`play` (:mod:`controller_pkg.ros.process_priority`), when
+                that can be undone; otherwise they get it now.
+        """
+        self.background = background and can_promote()
         for name in ("mcap_recorder", "sim_bridge", "qp_controller"):
             self.procs[name] = _start(self._cmd(name), self.out / "logs" / f"{name}.log",
                                       self.lockstep, self.domain_id)
-            refused = make_realtime(self.procs[name].pid, self.priority) \
-                if self.priority and name != "mcap_recorder" else ""
-            if refused:
-                print(f"[run_scenario] {name}: {refused}; it runs at normal priority",
-                      file=sys.stderr)
+            pid = self.procs[name].pid
+            if self.background:
+                refused = make_background(pid)
+            else:
+                refused = make_realtime(pid, self.priority) if self._fifo(name) else ""
+            self._refused(name, refused)
+
+    def _fifo(self, name: str) -> bool:
+        return bool(self.priority) and name != "mcap_recorder"
+
+    def _refused(self, name: str, refused: str) -> None:
+        if refused:
+            print(f"[run_scenario] {name}: {refused}; it runs at normal priority",
+                  file=sys.stderr)
+
+    def _promote(self) -> None:
+        """The run's turn: nodes started in the background get their priority."""
+        if self.background:
+            for name, proc in self.procs.items():
+                self._refused(name, promote(proc.pid, self.priority if self._fifo(name) else 0))
+            self.background = False
 
     def _running(self) -> bool:
         for name, p in self.procs.items():
@@ -465,6 +495,7 @@ class ProcessRun:
 
     def _play(self, timeout, on_started) -> None:
         executor, player, stop = self.executor, self.player, self.stop_flag
+        self._promote()
         _wait_for(executor, lambda: player.ready() or self._running(), 60.0, "the controller",
                   stop=stop)
         # the recorder's readers must have matched every writer, or the first messages of a
@@ -534,8 +565,9 @@ def run_sequence(runs: list[tuple[Scenario, Path]], timeout: float | None = None
 
     Each run is a :class:`ProcessRun` in a ROS domain of its own (:func:`sequence_domains`),
     so a run's bag and ground truth are those of the same run alone; the start-up of the next
-    run's nodes (about 2 s) overlaps the current run's loop. Every folder is prepared (and
-    checked) before anything starts.
+    run's nodes (about 2 s, 2.5 CPU-s) overlaps the current run's loop, at nice 19 where the
+    priority can be restored at its turn (:mod:`controller_pkg.ros.process_priority`). Every
+    folder is prepared (and checked) before anything starts.
 
     Returns:
         the bag folders.
@@ -548,7 +580,7 @@ def run_sequence(runs: list[tuple[Scenario, Path]], timeout: float | None = None
 
     def launch(run):
         launched.append(run)
-        run.launch()
+        run.launch(background=bool(len(launched) > 1))
 
     try:
         launch(plays[0])
