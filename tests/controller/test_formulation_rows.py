@@ -13,6 +13,7 @@ from controller_pkg.formulations import (
     VelocityDamper,
     Viability,
     activation_gains,
+    entry_gains,
 )
 
 DT = 0.005
@@ -87,7 +88,7 @@ def test_violated_activation_recovers():
 
 
 def test_adaptive_rows_latch_and_reset():
-    form = AdaptiveGains(0.04, xi=1.2, phi_p=10.0, phi_v=5.0)
+    form = AdaptiveGains(0.04, xi=1.2, phi_p=10.0, phi_v=5.0, activation="margin")
     out = form.rows(rows([0.05, 0.04], [-0.3, -0.2]), DT)
     assert list(out.active) == [False, True] and out.lower[0] == -np.inf
     kp0, kv0 = form.gains
@@ -209,7 +210,7 @@ def test_activation_gains_are_capped_at_the_sampling_limit():
 def test_deceleration_budget_activates_early_and_asks_for_a_max():
     """With a_max, a fast approach activates where eq. 27 asks exactly the budget, not at h_d."""
     a_max, h_d = 20.0, 0.04
-    form = AdaptiveGains(h_d, a_max=a_max)
+    form = AdaptiveGains(h_d, a_max=a_max, activation="margin")
     h, hd = 0.3, -2.0  # hd^2 / h = 13 < 20: not yet
     assert not form.rows(rows(h, hd), DT).active[0]
     asked, h_on = [], None
@@ -236,10 +237,16 @@ def margin_gains(hd, h_d=0.04, a_max=np.inf):
     return kp[0], kv[0]
 
 
-def free_approach(form, h, hd, a_max=None, until=3.0):
+def entry(hd, h_d=0.04, a_max=np.inf):
+    """The binding entry's gains for an approach at speed -hd: a double pole at r."""
+    kp, kv = entry_gains(np.array([-hd]), h_d, 5.0, 1 / DT, np.array([a_max]))
+    return kp[0], kv[0]
+
+
+def free_approach(form, h, hd, a_max=None, until=3.0, heights=None):
     """A double integrator coasting at hd towards the bound; the row binds where it asks more
     than the free motion's 0. Returns (h at the entry, asked per active cycle, final h, hd,
-    lowest h)."""
+    lowest h); ``heights`` (a list) gets h at every cycle."""
     asked, h_on, h_min = [], None, h
     for _ in range(int(until / DT)):
         c = rows(h, hd)
@@ -253,56 +260,82 @@ def free_approach(form, h, hd, a_max=None, until=3.0):
         hd += hdd * DT
         h += hd * DT
         h_min = min(h_min, h)
+        if heights is not None:
+            heights.append(h)
     return h_on, np.array(asked), h, hd, h_min
 
 
-@pytest.mark.parametrize("hd0", [-0.1, -0.5, -2.0])
+@pytest.mark.parametrize("hd0", [-0.15, -0.5, -2.0])
 def test_binding_entry_starts_at_zero_and_stays_viable(hd0):
-    """A coasting approach enters where the margin's gains start asking, h_c = Kv |hd| / Kp
-    (4.47 h_d for approaches faster than rate_min h_d), latches those gains, asks from 0
-    continuously, peaks at 0.17 hd^2 / h_d (fast; 0.25 of eq. 27's ask at h_d at 0.1 m/s,
+    """A coasting approach enters where the entry's double pole starts asking, h_c = 2 |hd| / r
+    (2 h_d for approaches faster than rate_min h_d), latches it, asks from 0 continuously,
+    peaks at r |hd| / e (0.37 hd^2 / h_d, fast; 0.41 of eq. 27's ask at h_d at 0.15 m/s,
     where rate_min sets the gains) and stops on the bound, not past it."""
-    h_d, s = 0.04, np.sqrt(1 - 1.2**-2)
-    kp, kv = margin_gains(hd0)
-    h_c = kv * -hd0 / kp
+    h_d = 0.04
+    kp, kv = entry(hd0)
+    r = kv / 2
+    h_c = 2 * -hd0 / r
+    assert kp == pytest.approx(r * r) and r == pytest.approx(max(-hd0 / h_d, 5.0))
     form = AdaptiveGains(h_d, phi_p=0.0, phi_v=0.0, activation="binding")
     h_on, asked, h, hd, h_min = free_approach(form, 1.3 * h_c, hd0, until=4.0)
     assert h_on == pytest.approx(h_c, abs=-hd0 * DT)  # the first cycle at or below h_c
     np.testing.assert_allclose(form.gains, ([kp], [kv]))
-    at_margin = hd0**2 / h_d if -hd0 / h_d >= 5.0 else -kv * hd0 - kp * h_d  # eq. 27 at h_d
+    kp_m, kv_m = margin_gains(hd0)
+    at_margin = -kv_m * hd0 - kp_m * h_d  # eq. 27 at h_d (hd0^2 / h_d when fast)
     assert 0.0 <= asked[0] <= kp * -hd0 * DT  # from 0: one cycle of travel
-    # continuous: the largest rise in a cycle is 1-6 % of the step eq. 27 makes at h_d
-    assert np.abs(np.diff(asked)).max() < 0.1 * at_margin
-    assert asked.max() < 0.3 * at_margin  # against at_margin at once at h_d
+    # continuous: the solution's ask r v tau e^-tau rises at most r v per unit of tau = r t,
+    # r^2 v dt a cycle (2-25 % of the step eq. 27 makes at h_d: 4 cycles from 0 at 2 m/s)
+    assert np.abs(np.diff(asked)).max() <= min(1.05 * r * r * -hd0 * DT, 0.3 * at_margin)
+    assert asked.max() < 0.45 * at_margin  # against at_margin at once at h_d
     if -hd0 / h_d >= 5.0:
-        assert h_c == pytest.approx(2 * h_d / (1 - s))
-        assert asked.max() == pytest.approx(0.174 * at_margin, rel=0.03)
+        assert h_c == pytest.approx(2 * h_d)
+        assert asked.max() == pytest.approx(r * -hd0 / np.e, rel=0.06)  # sampled: r dt <= 0.25
     assert 0.0 < h_min and h < 1e-3 and abs(hd) < 1e-2  # viable, and it reaches the bound
     # the paper's activation at h_d (a state first seen there) asks eq. 27 at once
     out = AdaptiveGains(h_d, phi_p=0.0, phi_v=0.0).rows(rows(h_d, hd0), DT)
     assert out.active[0] and out.lower[0] == pytest.approx(at_margin)
     # as does the paper's rule (the default): the same coasting approach enters at h_d
-    paper = AdaptiveGains(h_d, phi_p=0.0, phi_v=0.0)
+    paper = AdaptiveGains(h_d, phi_p=0.0, phi_v=0.0, activation="margin")
     h_on, asked, *_ = free_approach(paper, 1.3 * h_c, hd0, until=4.0)
     assert h_d - -hd0 * DT < h_on <= h_d and asked[0] >= at_margin  # at once, in one cycle
+
+
+@pytest.mark.parametrize("hd0", [-0.25, -0.5])
+def test_binding_entry_reaches_the_bound_at_the_papers_rate(hd0):
+    """Coasting from 2.5 h_d, the entry's solution (v/r)(2 + tau) e^-tau reaches h_d / 40
+    after about 6.0 / r from its entry, eq. 27 at the margin after 4.7 / r from 2 h_d (5.5-6.8
+    / r sampled, at 0.25-0.5 m/s: the margin falls inside a cycle); the
+    margin's eq. 27 gains latched at the entry would take 18 / r (their slow pole, 0.29 r)."""
+    h_d = 0.04
+
+    def time_to_reach(form):
+        heights = []
+        free_approach(form, 2.5 * h_d, hd0, until=4.0, heights=heights)
+        return DT * np.argmax(np.array(heights) < h_d / 40)
+
+    paper = time_to_reach(AdaptiveGains(h_d, phi_p=0.0, phi_v=0.0, activation="margin"))
+    binding = time_to_reach(AdaptiveGains(h_d, phi_p=0.0, phi_v=0.0, activation="binding"))
+    assert paper > 0.0 and 0.0 < binding < 1.4 * paper
 
 
 def test_no_entry_above_the_margin_at_rest_or_receding():
     form = AdaptiveGains(0.04, activation="binding")
     out = form.rows(rows([0.05, 0.05, 0.3], [0.0, 0.2, -0.3]), DT)
-    assert not out.active.any()  # h_c = 0.179 for the approaching one
+    assert not out.active.any()  # h_c = 0.08 for the approaching one
 
 
 def test_deceleration_budget_holds_from_the_binding_entry():
-    """With a_max, the margin gains are the budget's (eq. 27 at h_d would ask 100 > 20):
-    gentler, so they start binding further out; the ask stays within a_max all along."""
+    """With a_max, the entry's rate is the budget's, r = 2 a_max / |hd| (eq. 27 at h_d would
+    ask 100 > 20): gentler, so it enters further out, no lower than the early activation's
+    hd^2 / a_max; the ask stays within 2 a_max / e all along."""
     a_max, h_d = 20.0, 0.04
-    kp, kv = margin_gains(-2.0, a_max=a_max)
-    assert -kv * -2.0 - kp * h_d == pytest.approx(a_max)  # asks a_max at the margin
+    kp, kv = entry(-2.0, a_max=a_max)
+    assert kv / 2 == pytest.approx(2 * a_max / 2.0)
     form = AdaptiveGains(h_d, a_max=a_max, activation="binding")
     h_on, asked, h, hd, h_min = free_approach(form, 2.0, -2.0, until=5.0)
-    assert h_on == pytest.approx(kv * 2.0 / kp, abs=2.0 * DT) and h_on > 1.0
-    assert asked[0] <= kp * 2.0 * DT and asked.max() <= a_max
+    assert h_on == pytest.approx(kv * 2.0 / kp, abs=2.0 * DT) and h_on > 0.19
+    np.testing.assert_allclose(form.gains, ([kp], [kv]))  # the entry's, not eq. 27's
+    assert asked[0] <= kp * 2.0 * DT and asked.max() <= 1.03 * 2 * a_max / np.e
     assert h_min > 0.0 and h < 1e-3
     # a state first seen inside the margin already, too close for eq. 27: the budget's gains
     out = AdaptiveGains(h_d, a_max=a_max, activation="binding").rows(rows(0.02, -2.0), DT)
@@ -465,7 +498,7 @@ def test_the_robots_figure_and_the_user_override_take_the_smaller():
 
 def test_the_robots_figure_activates_fast_approaches_early():
     """The early-activation rule reads the rows' a_max as it read the parameter."""
-    form = AdaptiveGains(0.04)
+    form = AdaptiveGains(0.04, activation="margin")
     c = dataclasses.replace(rows(0.3, -2.0), a_max=np.array([20.0]))  # hd^2 / h = 13 < 20
     assert not form.rows(c, DT).active[0]
     c = dataclasses.replace(rows(0.19, -2.0), a_max=np.array([20.0]))  # 21 > 20
@@ -487,9 +520,9 @@ def test_a_row_the_robot_cannot_decelerate_is_asked_nothing():
 
 def test_the_robots_figure_moves_the_binding_entry():
     """The binding entry reads the rows' a_max as it reads the parameter."""
-    kp, kv = margin_gains(-2.0, a_max=20.0)
+    kp, kv = entry(-2.0, a_max=20.0)
     h_c = kv * 2.0 / kp
-    assert h_c > 1.0  # against 0.179 without the budget
+    assert h_c == pytest.approx(0.2)  # against 0.08 without the budget
     c = dataclasses.replace(rows(1.01 * h_c, -2.0), a_max=np.array([20.0]))
     assert not AdaptiveGains(0.04, activation="binding").rows(c, DT).active[0]
     form = AdaptiveGains(0.04, activation="binding")

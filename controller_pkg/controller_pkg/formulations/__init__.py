@@ -12,7 +12,11 @@ stateful (gains latched at activation): one instance per constraint, ``reset()``
 ``FORMULATIONS`` maps a config's formulation type to its class; each has ``from_config(cfg)``.
 """
 
-from controller_pkg.formulations.adaptive_gains import AdaptiveGains, activation_gains
+from controller_pkg.formulations.adaptive_gains import (
+    AdaptiveGains,
+    activation_gains,
+    entry_gains,
+)
 from controller_pkg.formulations.formulation import Formulation, FormulationRows, velocity_rows
 from controller_pkg.formulations.velocity_damper import VelocityDamper
 from controller_pkg.formulations.viability import Viability
@@ -36,5 +40,6 @@ __all__ = [
     "ViabilityDelPrete",
     "activation_gains",
     "delprete_lower_bound",
+    "entry_gains",
     "velocity_rows",
 ]

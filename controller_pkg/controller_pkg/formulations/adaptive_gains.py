@@ -113,6 +113,32 @@ def activation_gains(
     return kp, kv
 
 
+def entry_gains(v: np.ndarray, h_d: float, rate_min: float, rate_max: float = np.inf,
+                a_max=np.inf) -> tuple[np.ndarray, np.ndarray]:
+    r"""Gains (Kp, Kv) of a binding entry at approach speed ``v`` = -hd > 0: a double pole.
+
+    .. math:: K_p = r^2, \quad K_v = 2 r, \quad
+        r = \min(\mathrm{clip}(v / h_d,\ r_{min},\ r_{max}),\ 2 a_{max} / v)
+
+    (:class:`AdaptiveGains`, "Binding entry": r is eq. 27's slope at the margin for this
+    approach, the budget's bound keeps the ask along the entry's solution within a_max).
+
+    Args:
+        v: approach speed, > 0, shape (k,).
+        h_d: activation margin, > 0.
+        rate_min: smallest r in [1/s] (the budget may go below it).
+        rate_max: largest r in [1/s] (1/dt: the sampling limit).
+        a_max: deceleration budget in [unit/s^2], > 0, scalar or shape (k,) (inf: none).
+
+    Returns:
+        (Kp in [1/s^2], Kv in [1/s]), each of shape (k,).
+    """
+    v = np.asarray(v, dtype=float)
+    r = np.minimum(np.maximum(v / h_d, rate_min), rate_max)
+    r = np.minimum(r, np.divide(2.0 * np.asarray(a_max, dtype=float), v))
+    return r * r, 2.0 * r
+
+
 #: The activation rules (class docstring): binding entry, or the paper's margin alone.
 ACTIVATIONS = ("binding", "margin")
 
@@ -147,56 +173,86 @@ def _kept(values: np.ndarray) -> np.ndarray:
 class AdaptiveGains(Formulation):
     r"""The paper's formulation: a 2nd-order ODI with gains adapted at activation.
 
-    A POSITION row activates when ``h <= h_d``, or (``activation: binding``) above the
-    margin where its bound starts binding (below); its gains (Kp, Kv) are computed then by
-    :func:`activation_gains` (eq. 27) and kept while the row stays active. While active, the
+    A POSITION row activates when ``h <= h_d``, or (``activation: binding``, opt-in)
+    above the margin where its bound starts binding (below); its gains (Kp, Kv) are computed
+    then, by :func:`activation_gains` (eq. 27) or :func:`entry_gains`, and kept while the row
+    stays active. While active, the
     nonlinear gains of eqs. 28-29 apply (depth clipped at 0 above the margin):
 
     .. math:: J \dot v \geq -K_v [1 + \varphi_v (h_d - h)]\, \dot h
         - K_p [1 + \varphi_p (h_d - h)]\, h - \text{drift}
 
-    **Binding entry (a continuous onset).** Eq. 27 puts the activation state on the fast
-    eigenvector (:math:`\lambda_2 = \dot h_0 / h_0`), so the ODI asks at once the ODE
+    **Binding entry (a continuous onset; opt-in).** Eq. 27 puts the activation state on
+    the fast eigenvector (:math:`\lambda_2 = \dot h_0 / h_0`), so the ODI asks at once the ODE
     solution's acceleration there, :math:`\lambda_2^2 h_0 = \dot h_0^2 / h_0`. A free motion
     that would cross the bound has :math:`\ddot h < \dot h^2 / h` all along (its ratio
     hd/h falls: :math:`\frac{d}{dt}(\dot h / h) = (h \ddot h - \dot h^2) / h^2 < 0`), so
     latching eq. 27 at the state, at h_d or anywhere, steps the row's demanded acceleration
     from the free motion's to :math:`\dot h_0^2 / h_0` in one cycle (1-20 units/s^2 on the
     campaign's fast approaches: most of their high-frequency chattering). The step is not
-    needed for viability. The gains eq. 27 gives this approach at the margin,
-    :math:`K(h_d, \dot h)` (slope :math:`r = \mathrm{clip}(-\dot h / h_d, r_{min}, 1/dt)`,
-    within the budget below), ask nothing above the height where their ODI's bound crosses 0,
+    needed for viability. A row approaching at speed :math:`v = -\dot h > 0` from above the
+    margin instead enters with the critically damped gains (eq. 26 with xi = 1, the paper's
+    double pole, :func:`entry_gains`)
 
-    .. math:: -K_v \dot h - K_p h \geq 0 \iff h \leq h_c = \frac{K_v |\dot h|}{K_p}
-        = \frac{2 |\dot h|}{r (1 - s)}
+    .. math:: K_p = r^2, \quad K_v = 2 r, \quad
+        r = \mathrm{clip}(v / h_d,\ r_{min},\ 1/dt) \ (\text{within the budget, below})
 
-    (:math:`2 h_d / (1 - s)`, 4.47 h_d at xi = 1.2, for approaches faster than rate_min h_d).
-    So a row approaching from above the margin enters the QP at the first cycle its margin
-    gains ask a deceleration, and latches them: the demand starts at 0 (the free motion's own
-    deceleration, if any, is kept: the row binds only where it asks more) and grows
-    continuously; the entry state is inside the gains' viable region
-    (:math:`\dot h / h \geq \dot h / h_d \geq -r = \lambda_2` for h >= h_d; at h_c,
-    :math:`\dot h / h = -r (1 - s) / 2`), so the ODE solution from it stays >= 0; the
-    gains, hence the stiffness at rest, are those the paper latches for the same approach at
-    h_d; and along the solution from the entry at a constant approach speed
-    the largest deceleration asked is :math:`0.17\, \dot h^2 / h_d` (xi = 1.2), against
-    :math:`\dot h^2 / h_d` asked at once at the margin. What is left of the step is a task
-    still accelerating the state towards the bound at the entry (asked 0 from then on). A row
-    that reaches h_d without entering (at rest, receding, an approach starting inside the
-    margin) activates there by eq. 27, as in the paper. The departure from the paper: the
-    activation height grows with the approach speed (h_d at rest, up to h_c), and an entered
-    row stays active while h <= its entry height (a hysteresis: a hand hovering at the margin
-    no longer toggles the row: collision_frame_028, 7 activations of the row, now 1). The
-    price: the state is decelerated from further out and, entering inside the viable region,
-    converges with the slow pole, -r (1 - s) / (1 + s): the seed-0 campaign (30 x 4 s) spends
-    0.4-0.5 s less within h_d, and a task still pushing the state at the entry (the hand of
-    ``scenarios/hand_into_torso.yaml``) is held further out (53-61 mm, base tilt 5.3 deg,
-    against 33-40 mm and 3.0 deg). Measured on that campaign: HF chattering median
-    adaptive/damper 0.155 -> 0.037 within h_d (0.108 over the rows' whole time in the QP);
-    IV-A (lockstep) 15.2 -> 5.9 mm/s^2, still 0 violation. It is opt-in
-    (``activation: binding``; default ``margin``, the paper's rule) until the slow
-    convergence is dealt with: on G1 and Talos (``tests/robots``) the driven rows do not
-    reach their bound within the scenarios' duration.
+    whose eigenvector, slope -r, is the paper's :math:`\mu_2` for this approach at the margin
+    (the line eq. 27 puts the state on at h_d). They ask nothing above the height where
+    their ODI's bound crosses 0, :math:`-K_v \dot h - K_p h \geq 0 \iff h \leq h_c = 2 v / r`
+    (2 h_d for approaches faster than rate_min h_d; below h_d, hence the paper's activation
+    at h_d, for approaches slower than rate_min h_d / 2), so the row enters the QP at the first
+    cycle they ask a deceleration and latches them. What it guarantees:
+
+    - viable: the entry slope is :math:`\dot h / h = -r/2 \geq \lambda = -r` (the paper's
+      condition for xi = 1), so the ODE solution from it stays >= 0;
+    - continuous: the demand starts at 0 (the free motion's own deceleration, if any, is
+      kept: the row binds only where it asks more) and along the solution from the entry at
+      speed v, :math:`y = (v/r)(2 + \tau) e^{-\tau}` (:math:`\tau = r t`), it is
+      :math:`\ddot y = r v\, \tau e^{-\tau}`: a smooth rise to :math:`r v / e` at
+      :math:`\tau = 1` (y = 1.10 h_d; :math:`0.37\, v^2 / h_d`, against :math:`v^2 / h_d`
+      asked at once by eq. 27 at the margin) and a decay;
+    - the paper's convergence: the solution joins the paper's trajectory's slope (at h_d it
+      is -0.68 r) and converges at the paper's rate r (with the double pole's factor
+      2 + tau): coasting, it reaches h_d / 40 after 6.0 / r from the entry against
+      4.7 / r for eq. 27 at the margin (from 2 h_d on, coasting to it);
+    - the budget: :math:`r \leq 2 a_{max} / v` keeps the solution's ask within
+      :math:`2 a_{max} / e = 0.74\, a_{max}` and puts h_c at or above the early activation's
+      height :math:`v^2 / a_{max}` (below), so a budget-limited row enters first.
+
+    Why not eq. 27's gains at the margin (poles -r and -r (1-s)/(1+s), the previous opt-in
+    rule; they ask nothing above :math:`2 h_d / (1 - s)` = 4.47 h_d at xi 1.2): the entry
+    state then lies in their viable region off :math:`\mu_2`, so the solution converges on
+    the slow pole -r (1-s)/(1+s) = -0.29 r (G1 and Talos, ``tests/robots``: the driven rows
+    2.9 mm and 8-15 mrad from their bound after 3 s, where the paper's rule gets within
+    0.4 mm and 1.1 mrad, the double pole within 0.02 mm and 0.1 mrad). Re-latching eq. 27
+    where such a row crosses h_d does not help: the state there is near the slow eigenvector
+    (slope about -0.29 r), so eq. 27's fast pole from it is that same 0.29 r (the demand is
+    continuous there exactly because the state is on an eigenvector: with x the state's
+    slope over -r, the step is :math:`r^2 h_d (x - 1)(x - \rho)`,
+    :math:`\rho = (1-s)/(1+s)`); and at a fixed xi the demand at a state is a concave
+    parabola in r through the current gains, whose other root is softer: no stiffer re-latch
+    keeps it continuous. The rate has to be chosen at the entry: among the gains whose slow
+    eigenvector is :math:`\mu_2` (slow pole -r, :math:`\xi_e \geq 1`), the entry height
+    :math:`h_d (1 + \rho_e)` is highest, the onset longest, at :math:`\xi_e = 1`.
+
+    A row that reaches h_d without entering (at rest, receding, approaching slower than
+    rate_min h_d / 2, or first seen inside the margin) activates there by eq. 27, as in the
+    paper. The departures from the paper: the activation height grows with the approach speed
+    (h_d, up to 2 h_d), an entered row stays active while h <= its entry height (a
+    hysteresis: a hand hovering at the margin does not toggle the row), and an entered row's
+    stiffness at rest is the double pole's, :math:`r^2` and 2 r, where eq. 27 latches
+    :math:`\rho r^2` and :math:`2 r / (1 + s)` for the same approach (3.5 and 1.55 times at
+    xi 1.2). Why it is still opt-in (``activation: margin``, the paper's rule, the default):
+    rows now rest on their bound when it starts moving into them, so on the seed-0 campaign
+    (30 x 4 s, the binding entry on every adaptive row, balance included) the shrinking CoM
+    polygons are left 2.6-3.15 mm behind (0-0.74 mm with the paper's rule: the 2 mm target
+    fails), a sliding one 1.81 mm (0.51), and joints resting on a bound ramped at 0.16-0.27
+    rad/s lag 0.5-2.6 mrad (0-0.29; with a 2-period actuation delay the bound travels 2.5 mrad
+    before a command acts): the 1 mm / 1 mrad tracking target fails; the other targets hold
+    (HF chattering adaptive / damper 0.076, 0.155 with the paper's rule; G1 and Talos reach
+    their bounds;
+    ``hand_into_torso`` is the paper's rule's run: the hand slows below the entry speed).
 
     **Moving bounds.** With h = value - delta(t), hd carries -delta-dot and the drift
     -delta-ddot (the geometry's rows): the ODI :math:`\ddot h + K_v \dot h + K_p h \geq 0` is
@@ -250,9 +306,8 @@ class AdaptiveGains(Formulation):
       at activation is at least hd0^2 / h0 until r > r0 (1 + s) / (1 - s); for lambda_2 >
       hd0/h0 the ODE solution crosses 0); eq. 27 at that state asks exactly a_max, with a
       gentler slope |lambda_2| = a_max / |hd0|. Such a row stays active while h <= its
-      activation height. (With the binding entry the margin gains are the budget's, so they
-      ask at most a_max at (h_d, hd), hence at any entry state between h_d and h_c: the ask
-      -Kv hd - Kp h falls as h grows; the entry then fires first, h_c >= hd^2 / a_max);
+      activation height. (With the binding entry, the entry gains' budget puts h_c at or
+      above hd^2 / a_max: the entry fires first, :func:`entry_gains`);
     - latch within the budget: where the latch state is already too close for eq. 27 (a
       bound event at h0 ~ 0 approaching, an approach faster than the early rule could see),
       the gains are lowered to the gentlest that ask a_max, and the row overshoots the bound
@@ -361,21 +416,21 @@ class AdaptiveGains(Formulation):
                                 np.minimum(c.a_max, self.a_max), (m,))
         entering = np.zeros(m, dtype=bool)
         approaching = (hd < 0.0) & ~inside
-        if approaching.any():  # early activation: eq. 27 would ask more than a_max later
-            inside |= approaching & (hd * hd >= a_max * h)
-        idx = np.flatnonzero(approaching & ~inside) if self.binding_entry else ()
-        if len(idx):  # the highest entry any gains give: rate_min's or the budget's
-            v, s = -hd[idx], np.sqrt(1.0 - self.xi**-2)
-            budget = np.divide(4.0 * self.xi**2 * v * v, a_max[idx],
-                               out=np.full(v.size, np.inf), where=a_max[idx] > 0.0)
-            idx = idx[h[idx] <= np.maximum(2.0 * v / (self.rate_min * (1.0 - s)), budget)]
+        idx = np.flatnonzero(approaching) if self.binding_entry else ()
+        if len(idx):  # the highest entry any gains give: h_c = 2 v / r, r >= rate_min's or
+            v = -hd[idx]  # the budget's (entry_gains)
+            budget = np.divide(v * v, a_max[idx], out=np.full(v.size, np.inf),
+                               where=a_max[idx] > 0.0)
+            idx = idx[h[idx] <= np.maximum(2.0 * v / self.rate_min, budget)]
         if len(idx):  # binding entry from above the margin (class docstring)
-            kp_e, kv_e = activation_gains(np.full(idx.size, self.h_d), hd[idx], self.h_d,
-                                          self.xi, self.rate_min, 1.0 / dt, a_max[idx])
+            kp_e, kv_e = entry_gains(-hd[idx], self.h_d, self.rate_min, 1.0 / dt, a_max[idx])
             binding = -kv_e * hd[idx] - kp_e * h[idx] >= 0.0
             idx, kp_e, kv_e = idx[binding], kp_e[binding], kv_e[binding]
             entering[idx] = True
             inside |= entering
+            approaching &= ~entering
+        if approaching.any():  # early activation: eq. 27 would ask more than a_max later
+            inside |= approaching & (hd * hd >= a_max * h)
         if not inside.any():  # the usual case far from the bounds: nothing to compute
             if self._active.any():
                 self._kp0[:], self._kv0[:] = 0.0, 0.0
@@ -387,7 +442,7 @@ class AdaptiveGains(Formulation):
         new = inside & (~self._active | moved) | entering
         new |= inside & self._approach & (hd >= 0.0)  # caught up (class docstring)
         if new.any():
-            latch = new & ~entering  # (the entering rows' gains are the margin's, above)
+            latch = new & ~entering  # (the entering rows' gains are the entry's, above)
             d = depth[latch]
             self._kp0[latch], self._kv0[latch] = activation_gains(
                 h[latch], hd[latch], self.h_d, self.xi, self.rate_min, 1.0 / dt,
