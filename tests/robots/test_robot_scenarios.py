@@ -15,6 +15,7 @@ from rclpy.serialization import deserialize_message
 
 from constraint_msgs.msg import ControllerStatus
 from controller_pkg.analysis.run_analysis import analyze_run
+from controller_pkg.campaign.campaign import _with_activation
 from controller_pkg.recording.bag_reader import BagReader
 from controller_pkg.ros.scenario_runner import run_in_process
 from controller_pkg.scenario import load_scenario
@@ -38,10 +39,28 @@ CASES = {
 @pytest.mark.parametrize("formulation", ["adaptive_gains", "velocity_damper", "viability"])
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_robot_scenario_holds_its_constraints_without_falling(tmp_path, name, formulation):
-    scenario = load_scenario(SCENARIOS / f"{name}.yaml", formulation)
+    check_run(tmp_path, name, load_scenario(SCENARIOS / f"{name}.yaml", formulation))
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_robot_rows_reach_their_bound_with_the_binding_entry(tmp_path, name):
+    """The opt-in binding entry (``activation: binding``) on the scenario's rows: its double
+    pole converges at the paper's rate, so the same rows reach their bound in the same 3 s
+    (with eq. 27's margin gains latched at the entry, on their slow pole, they were left
+    2.9 mm and 8-15 mrad out: 4 failures)."""
+    scenario = load_scenario(SCENARIOS / f"{name}.yaml", "adaptive_gains")
+    controller = _with_activation(scenario.controller, "binding")
+    assert any(f.get("activation") == "binding" for f in
+               (c["formulation"] for c in controller["constraints"].values()))
+    check_run(tmp_path, name, dataclasses.replace(scenario, controller=controller))
+
+
+def check_run(tmp_path, name, scenario):
+    """Play ``scenario`` for DURATION and assert the module docstring's criteria."""
     run_in_process(dataclasses.replace(scenario, duration=DURATION), tmp_path)
     m = analyze_run(tmp_path).metrics
     driven, tolerance = CASES[name]
+    formulation = scenario.formulation
     print(f"{name} {formulation}: drop {1e3 * m.fall.max_drop:.1f} mm, tilt "
           f"{np.rad2deg(m.fall.max_tilt):.2f} deg, QP failures {m.qp_failures}")
     for r in m.rows:
