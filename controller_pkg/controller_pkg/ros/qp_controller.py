@@ -49,6 +49,7 @@ from controller_pkg.ros import conversions as conv
 from controller_pkg.ros.command_output import INTERFACES, make_output
 from controller_pkg.ros.constraint_states_serializer import ConstraintStatesSerializer
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
+from controller_pkg.ros.first_cycle_warm_up import warm_up
 from controller_pkg.ros.sensor_cdr import JointStateReader, JointStateSample, read_imu
 from controller_pkg.ros.startup import EXIT_CONFIGURATION, start_node_process
 from controller_pkg.ros.visualization_publisher import (
@@ -186,6 +187,7 @@ class QpControllerNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(PEER_CHECK_PERIOD, self._check_peers, clock=steady)
         self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics, clock=steady)
+        self._warm_up()
         self.get_logger().info(
             f"qp_controller ready: {len(self.tasks)} tasks ({', '.join(self.tasks)}), "
             f"{len(self.constraints)} constraints ({', '.join(self.constraints) or 'none'}), "
@@ -386,6 +388,22 @@ class QpControllerNode(Node):
         elif kind == "posture":
             self.create_subscription(JointState, topic,
                                      lambda m, t=task: self.on_posture_target(t, m), 100)
+
+    def _warm_up(self):
+        """Pay the first cycle's one-time costs now (see ``first_cycle_warm_up``)."""
+        stamp, kin, param = Time(), self.controller.kin, self.get_parameter
+        builders = [
+            lambda r: self.output.message(stamp, r.command.q, r.command.qd, r.command.tau),
+            lambda r: self.constraints_bytes.serialize(stamp, r.constraints),
+            lambda r: self.base_bytes.serialize(stamp, r.state.q, r.state.v)]
+        if param("tf.rate").value > 0:
+            builders.append(lambda r: self.tf.message(stamp, self.tf.links.from_data(kin.data)))
+        if param("markers.rate").value > 0:
+            builders.append(lambda r: self.markers.message(stamp, kin, r.constraints))
+        failed = warm_up(self.controller, builders)
+        if failed:
+            self.get_logger().warning(f"warm-up step failed ({failed}): the first control "
+                                      "cycle will be slower")
 
     def _check_frame(self, task, frame_id: str) -> bool:
         if frame_id not in ("", "world"):

@@ -47,10 +47,14 @@ class LinkTfPublisher:
         """Whether the state stamped ``t_ns`` [ns] is published."""
         return self._pub is not None and self.decimator.due(t_ns)
 
+    def message(self, stamp, poses) -> bytes:
+        """The /tf bytes of ``poses`` (a :class:`~controller_pkg.visualization.LinkPoseArray`)."""
+        return self._bytes.serialize(stamp.sec, stamp.nanosec, poses.positions,
+                                     poses.orientations)
+
     def publish(self, stamp, poses) -> None:
-        """Publish ``poses`` (a :class:`~controller_pkg.visualization.LinkPoseArray`)."""
-        self._pub.publish(self._bytes.serialize(stamp.sec, stamp.nanosec, poses.positions,
-                                                poses.orientations))
+        """Publish ``poses`` (see :meth:`message`)."""
+        self._pub.publish(self.message(stamp, poses))
 
 
 class MarkerPublisher:
@@ -72,9 +76,13 @@ class MarkerPublisher:
         """Whether the cycle stamped ``t_ns`` [ns] publishes markers."""
         return self._pub is not None and self.decimator.due(t_ns)
 
+    def message(self, stamp, kin, states) -> MarkerArray:
+        """This cycle's markers (see ``ConstraintMarkers.build``)."""
+        return marker_array(stamp, self.markers.build(kin, states), WORLD)
+
     def publish(self, stamp, kin, states) -> None:
-        """Build this cycle's markers (see ``ConstraintMarkers.build``) and publish them."""
-        self._pub.publish(marker_array(stamp, self.markers.build(kin, states), WORLD))
+        """Build this cycle's markers (:meth:`message`) and publish them."""
+        self._pub.publish(self.message(stamp, kin, states))
 
 
 def publish_robot_description(node: Node, robot):
