@@ -15,13 +15,15 @@ tests/bench/bench_realtime_iva.py prints the figures.
 
 import dataclasses
 import os
+import time
 
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import deserialize_message
 
 from controller_pkg.analysis.run_analysis import analyze_run
 from controller_pkg.recording import BagReader
-from controller_pkg.ros.scenario_runner import run_processes
+from controller_pkg.ros.scenario_runner import ProcessRun, run_processes
 from controller_pkg.scenario import load_scenario
 
 
@@ -80,3 +82,33 @@ def test_realtime_iva_keeps_its_deadlines_and_its_smoothness(tmp_path):
     assert rt.metrics.qp_failures == 0
     if realtime_granted():
         assert missed < 0.02 * steps
+
+
+def test_loop_processes_get_sched_fifo_when_the_loop_starts_not_during_start_up(tmp_path):
+    if not realtime_granted():
+        pytest.skip("SCHED_FIFO is not granted here")
+    scenario = load_scenario("scenarios/iva_collision.yaml", "adaptive_gains")
+    run = ProcessRun(dataclasses.replace(scenario, sim={**scenario.sim, "mode": "realtime"}),
+                     tmp_path / "run")
+    run.launch()
+    try:
+        time.sleep(1.0)  # the nodes are importing, building their models, starting DDS
+        assert {name: policies(p.pid) for name, p in run.procs.items()} == {
+            name: {os.SCHED_OTHER} for name in run.procs}
+        run._make_loop_realtime()
+        assert {name: policies(p.pid) for name, p in run.procs.items()} == {
+            "mcap_recorder": {os.SCHED_OTHER}, "sim_bridge": {os.SCHED_FIFO},
+            "qp_controller": {os.SCHED_FIFO}}
+    finally:
+        run.close()
+
+
+def policies(pid: int) -> set[int]:
+    """The scheduling policies of every thread of ``pid``."""
+    found = set()
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            found.add(os.sched_getscheduler(int(tid)))
+        except ProcessLookupError:
+            pass
+    return found

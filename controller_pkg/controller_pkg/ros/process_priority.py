@@ -9,16 +9,19 @@ the scenario player stay at normal priority (they have buffers, the loop has non
 real-time throttling (``sched_rt_runtime_us``, 95 % by default) still leaves the other
 processes some CPU should a loop never block.
 
-The policy is set on the process right after it is started, before it creates its threads
-(DDS, pacing), which inherit it. Without the privilege (``EPERM``: not root, no
-``CAP_SYS_NICE``, no rtprio limit) the process runs at normal priority and the caller is told.
+run_scenario sets the policy once the processes are ready, just before the loop starts, on
+every thread (:func:`promote`; threads created later inherit it), not when they are spawned:
+a node's start-up (imports, models, about 2.5 CPU-s) under SCHED_FIFO holds a core against
+every other loop at the same priority (another run on the machine; SCHED_FIFO has no time
+slice between equals). :func:`make_realtime` sets it on a process as it starts (benchmarks
+that time the loop alone). Without the privilege (``EPERM``: not root, no ``CAP_SYS_NICE``, no
+rtprio limit) the process runs at normal priority and the caller is told.
 
 A run's nodes started while another run plays (``run_scenario --formulation a,b,c``) start in
-the background (:func:`make_background`, nice 19): their start-up (imports, models, about
-2.5 CPU-s) then takes the core the playing loop leaves idle rather than half of the loop's
-own; when their turn comes, :func:`promote` gives every thread of theirs its run's priority
-(nice 0, or SCHED_FIFO in real time), which needs the privilege too. Without it
-(:func:`can_promote`) they start at normal priority, as before.
+the background (:func:`make_background`, nice 19): their start-up then takes the core the
+playing loop leaves idle rather than half of the loop's own; when their turn comes,
+:func:`promote` gives every thread of theirs nice 0 back, which needs the privilege too.
+Without it (:func:`can_promote`) they start at normal priority.
 """
 
 import os

@@ -41,7 +41,6 @@ from controller_pkg.ros.process_priority import (
     DEFAULT_PRIORITY,
     can_promote,
     make_background,
-    make_realtime,
     promote,
 )
 from controller_pkg.ros.stop_signals import StopSignals
@@ -397,9 +396,10 @@ class ProcessRun:
     Everything of the run is in ROS domain ``domain_id``, so the nodes of the next run can
     start while this one plays (:func:`run_sequence`). :meth:`launch` starts the nodes at once
     (the simulator paused: ``start_paused``); :meth:`play` arms the timeline once the recorder
-    matched every publisher, resumes the simulator and returns at the scenario's end with the
-    loop paused again (the recorder then drains an idle graph); :meth:`stop` sends SIGINT to
-    the nodes, :meth:`close` waits for them.
+    matched every publisher, puts the loop's processes under SCHED_FIFO (in real time), resumes
+    the simulator and returns at the scenario's end with the loop paused again (the recorder
+    then drains an idle graph); :meth:`stop` sends SIGINT to the nodes, :meth:`close` waits for
+    them.
 
     Args:
         scenario: the scenario.
@@ -436,20 +436,18 @@ class ProcessRun:
         """Start the nodes (returns at once).
 
         Args:
-            background: another run plays meanwhile: the nodes start at nice 19 and get their
-                priority at :meth:`play` (:mod:`controller_pkg.ros.process_priority`), when
-                that can be undone; otherwise they get it now.
+            background: another run plays meanwhile: the nodes start at nice 19, back to
+                nice 0 at :meth:`play` (:mod:`controller_pkg.ros.process_priority`), when that
+                can be undone; otherwise at normal priority. Either way SCHED_FIFO comes only
+                when the loop starts: a start-up under it (seconds of CPU) would hold a core
+                against any other loop at the same priority.
         """
         self.background = background and can_promote()
         for name in ("mcap_recorder", "sim_bridge", "qp_controller"):
             self.procs[name] = _start(self._cmd(name), self.out / "logs" / f"{name}.log",
                                       self.lockstep, self.domain_id)
-            pid = self.procs[name].pid
             if self.background:
-                refused = make_background(pid)
-            else:
-                refused = make_realtime(pid, self.priority) if self._fifo(name) else ""
-            self._refused(name, refused)
+                self._refused(name, make_background(self.procs[name].pid))
 
     def _fifo(self, name: str) -> bool:
         return bool(self.priority) and name != "mcap_recorder"
@@ -460,11 +458,17 @@ class ProcessRun:
                   file=sys.stderr)
 
     def _promote(self) -> None:
-        """The run's turn: nodes started in the background get their priority."""
+        """The run's turn: nodes started in the background get nice 0 back."""
         if self.background:
             for name, proc in self.procs.items():
-                self._refused(name, promote(proc.pid, self.priority if self._fifo(name) else 0))
+                self._refused(name, promote(proc.pid))
             self.background = False
+
+    def _make_loop_realtime(self) -> None:
+        """The loop's processes ready: SCHED_FIFO on every thread (real time only)."""
+        for name, proc in self.procs.items():
+            if self._fifo(name):
+                self._refused(name, promote(proc.pid, self.priority))
 
     def _running(self) -> bool:
         for name, p in self.procs.items():
@@ -502,6 +506,7 @@ class ProcessRun:
         # publisher are lost
         wait_for_matches(executor, player, list(recorded_topics(self.scenario)), 60.0,
                          LOOP_TOPICS, stop)
+        self._make_loop_realtime()
         player.arm()
         t0 = time.monotonic()
         set_paused(executor, player, False)
