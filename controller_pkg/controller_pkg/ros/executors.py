@@ -39,7 +39,8 @@ def quiet_garbage_collector(threshold: int = 50_000) -> None:
     gc.set_threshold(threshold, 50, 100)
 
 
-def spin_until_shutdown(executor, context, stop: StopSignals | None = None) -> None:
+def spin_until_shutdown(executor, context, stop: StopSignals | None = None,
+                        on_start=None) -> None:
     """Spin until a stop signal (SIGINT/SIGTERM), the context's shutdown or KeyboardInterrupt.
 
     ``spin_once`` in a loop: EventsExecutor.spin() of rclpy 7.1 stalls after a few events. A
@@ -52,9 +53,13 @@ def spin_until_shutdown(executor, context, stop: StopSignals | None = None) -> N
         context: its context.
         stop: the process's stop flag (installed right after ``rclpy.init`` so that a signal
             during start-up counts too); None: installed here.
+        on_start: called once, right before the first spin (e.g. a message telling the
+            graph that the node now runs its callbacks).
     """
     stop = StopSignals() if stop is None else stop
     quiet_garbage_collector()
+    if on_start is not None:
+        on_start()
     try:
         while context.ok() and not stop:
             try:

@@ -781,7 +781,9 @@ def main(args=None):
     executor = make_executor("events", node.context)
     executor.add_node(node)
     try:
-        spin_until_shutdown(executor, node.context, stop)
+        # /diagnostics at once: run_scenario resumes the simulator only once it saw them (the
+        # controller subscribes long before it spins: state 0 could wait for its start)
+        spin_until_shutdown(executor, node.context, stop, on_start=node.publish_diagnostics)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

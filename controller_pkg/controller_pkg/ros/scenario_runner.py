@@ -500,8 +500,10 @@ class ProcessRun:
     def _play(self, timeout, on_started) -> None:
         executor, player, stop = self.executor, self.player, self.stop_flag
         self._promote()
-        _wait_for(executor, lambda: player.ready() or self._running(), 60.0, "the controller",
-                  stop=stop)
+        # subscribed to the timeline and spinning (its first /diagnostics): a state 0 published
+        # while the controller still starts up waited 50 ms, and the 10 states after it
+        _wait_for(executor, lambda: (player.ready() and bool(player.diagnostics))
+                  or self._running(), 60.0, "the controller", stop=stop)
         # the recorder's readers must have matched every writer, or the first messages of a
         # publisher are lost
         wait_for_matches(executor, player, list(recorded_topics(self.scenario)), 60.0,
