@@ -20,6 +20,7 @@ import time
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
 
 from controller_pkg.analysis.run_analysis import analyze_run
 from controller_pkg.recording import BagReader
@@ -35,6 +36,25 @@ def sim_counters(bag) -> dict:
             if "sim_bridge" in status.name or status.hardware_id == "sim_bridge":
                 last = {kv.key: kv.value for kv in status.values}
     return last
+
+
+def start_up_misses(bag, periods: int = 40, period: float = 0.005,
+                    late_wait: float = 0.004) -> int:
+    """States among the run's first ``periods`` whose command missed its deadline.
+
+    From the publish times in the bag: state i is due at state 0's publish time plus
+    (i + 1) periods, a missed deadline ``late_wait`` after that (the simulator's rule; its
+    counters say nothing of the first states, before it has seen the controller).
+    """
+    published = {"/joint_states": {}, "/joint_commands": {}}
+    for m in BagReader(bag).messages(list(published)):
+        stamp = deserialize_message(m.data, JointState).header.stamp
+        published[m.topic].setdefault((stamp.sec, stamp.nanosec), m.publish_time_ns * 1e-9)
+    states, commands = published["/joint_states"], published["/joint_commands"]
+    first = sorted(states)[:periods]
+    t0 = states[first[0]]
+    return sum(commands.get(k, float("inf")) > t0 + (i + 1) * period + late_wait
+               for i, k in enumerate(first))
 
 
 def realtime_granted() -> bool:
@@ -55,6 +75,7 @@ def test_realtime_iva_keeps_its_deadlines_and_its_smoothness(tmp_path):
     for name, scenario in (("lockstep", lockstep), ("realtime", realtime)):
         bag = run_processes(scenario, tmp_path / name)
         runs[name] = (analyze_run(tmp_path / name), sim_counters(bag))
+    first_misses = start_up_misses(bag)
     (ls, _), (rt, counters) = runs["lockstep"], runs["realtime"]
     steps = int(counters["steps"])
     missed = int(counters["missed_deadlines"])
@@ -80,8 +101,14 @@ def test_realtime_iva_keeps_its_deadlines_and_its_smoothness(tmp_path):
         if realtime_granted():
             assert r.rms_hdd < 1.5 * base.rms_hdd and r.rms_hdd_hf < 3.0 * base.rms_hdd_hf
     assert rt.metrics.qp_failures == 0
+    print(f"realtime: {first_misses} of the first 40 states missed their deadline")
     if realtime_granted():
         assert missed < 0.02 * steps
+        # the first cycle's one-time costs are paid before the loop starts: before, they made
+        # it 50 ms long and 4-24 of the states queued behind it missed (every run of 8); after,
+        # 0 in 22 runs at loads 2.6-5.7 (a mid-run stall of 20-120 ms, seen once in 3-4 runs,
+        # could land here: 2 allowed)
+        assert first_misses <= 2
 
 
 def test_loop_processes_get_sched_fifo_when_the_loop_starts_not_during_start_up(tmp_path):
