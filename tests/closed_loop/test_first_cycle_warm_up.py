@@ -42,7 +42,7 @@ def test_commands_after_the_warm_up_are_those_of_a_fresh_controller(robot, monke
     monkeypatch.setenv("QP_REPRODUCIBLE", "1")
     warmed, fresh = build_controller(config(), robot), build_controller(config(), robot)
     built = []
-    assert warm_up(warmed, [built.append]) == ""
+    assert warm_up(warmed, [built.append]) == ("", {})
     assert len(built) == 1 and built[0].constraints  # the builders saw a step's result
     for t, q, imu in states(robot):
         a, b = warmed.step(t, q, imu), fresh.step(t, q, imu)
@@ -56,7 +56,22 @@ def test_a_failing_builder_is_reported_and_the_controller_still_starts_clean(rob
     def broken(result):
         raise ValueError("no template for this layout")
 
-    assert warm_up(warmed, [broken]) == "ValueError: no template for this layout"
+    assert warm_up(warmed, [broken]).failed == "ValueError: no template for this layout"
     t, q, imu = next(states(robot))
     np.testing.assert_array_equal(warmed.step(t, q, imu).command.q,
                                   fresh.step(t, q, imu).command.q)
+
+
+def test_what_the_warm_up_step_counts_is_reported(robot):
+    """The counters count over restarts: a count made by the warm-up step is named."""
+    warmed = build_controller(config(), robot)
+    step = warmed.step
+
+    def relaxing_step(*args):  # as a reference posture outside a user's bounds would
+        result = step(*args)
+        warmed.solver.relaxed_cycles += 1
+        warmed.gate.outlier_count += 2
+        return result
+
+    warmed.step = relaxing_step
+    assert warm_up(warmed, []).counted == {"relaxed_cycles": 1, "measurement_outliers": 2}

@@ -10,10 +10,13 @@ So the node runs one step on the robot's reference posture at start, builds ever
 message from it without publishing, and resets the controller. A task without a set-point
 takes the state of its first reset as its target (``Task.reset``): the tasks' attributes are
 put back as they were, so the first real state is handled exactly as without the warm-up
-(commands bit-identical, tested).
+(commands bit-identical, tested). The library's counters are not reset (they count over
+restarts): whatever the warm-up step counted (a relaxation, an outlier) is returned, for the
+node to log, so a count at start is never unexplained.
 """
 
 from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -23,8 +26,27 @@ from controller_pkg.controller import Controller, StepResult
 IDENTITY_IMU = (np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3))
 
 
+class WarmUp(NamedTuple):
+    """What the warm-up did: ``failed`` "" or why; ``counted`` the counters it moved, by name."""
+
+    failed: str
+    counted: dict[str, int]
+
+
+def library_counters(controller: Controller) -> dict[str, int]:
+    """The controller library's fault counters (gate, estimator, solver, guard), by name."""
+    solver, gate = controller.solver, controller.gate
+    return {"measurement_outliers": gate.outlier_count, "measurement_faults": gate.fault_count,
+            "imu_outliers": int(getattr(controller.estimator, "imu_outliers", 0)),
+            "relaxed_cycles": getattr(solver, "relaxed_cycles", 0),
+            "hard_qp_failures": getattr(solver, "hard_failures", 0),
+            "budget_exhausted": getattr(solver, "budget_exhausted", 0),
+            **{f"relaxation.{k}": v for k, v in getattr(solver, "degraded", {}).items()},
+            **{f"guard.{k}": v for k, v in controller.guard.counts.items()}}
+
+
 def warm_up(controller: Controller,
-            builders: Sequence[Callable[[StepResult], object]]) -> str:
+            builders: Sequence[Callable[[StepResult], object]]) -> WarmUp:
     """One step on the reference posture, each message built from it, then a reset.
 
     Args:
@@ -33,8 +55,17 @@ def warm_up(controller: Controller,
             output is dropped: nothing is published).
 
     Returns:
-        "" when done, otherwise what failed (the first real cycle then pays the cost).
+        what failed ("" when done; the first real cycle then pays the cost) and what the
+        step counted.
     """
+    before = library_counters(controller)
+    failed = _step_and_build(controller, builders)
+    after = library_counters(controller)
+    return WarmUp(failed, {k: v - before.get(k, 0) for k, v in after.items()
+                           if v != before.get(k, 0)})
+
+
+def _step_and_build(controller, builders) -> str:
     robot = controller.robot
     joints = robot.q_reference[robot.model.nq - len(robot.joint_names):]
     tasks = [(task, dict(vars(task))) for task in controller.builder.tasks]

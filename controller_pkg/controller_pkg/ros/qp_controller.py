@@ -49,7 +49,7 @@ from controller_pkg.ros import conversions as conv
 from controller_pkg.ros.command_output import INTERFACES, make_output
 from controller_pkg.ros.constraint_states_serializer import ConstraintStatesSerializer
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
-from controller_pkg.ros.first_cycle_warm_up import warm_up
+from controller_pkg.ros.first_cycle_warm_up import library_counters, warm_up
 from controller_pkg.ros.sensor_cdr import JointStateReader, JointStateSample, read_imu
 from controller_pkg.ros.startup import EXIT_CONFIGURATION, start_node_process
 from controller_pkg.ros.visualization_publisher import (
@@ -400,10 +400,15 @@ class QpControllerNode(Node):
             builders.append(lambda r: self.tf.message(stamp, self.tf.links.from_data(kin.data)))
         if param("markers.rate").value > 0:
             builders.append(lambda r: self.markers.message(stamp, kin, r.constraints))
-        failed = warm_up(self.controller, builders)
-        if failed:
-            self.get_logger().warning(f"warm-up step failed ({failed}): the first control "
-                                      "cycle will be slower")
+        done = warm_up(self.controller, builders)
+        if done.failed:
+            self.get_logger().warning(f"warm-up step failed ({done.failed}): the first "
+                                      "control cycle will be slower")
+        if done.counted:
+            self.get_logger().warning(
+                "the start-up warm-up step (reference posture, upright IMU) counted "
+                + ", ".join(f"{k} +{v}" for k, v in done.counted.items())
+                + ": these counts are not the robot's")
 
     def _check_frame(self, task, frame_id: str) -> bool:
         if frame_id not in ("", "world"):
@@ -688,23 +693,16 @@ class QpControllerNode(Node):
             level = DiagnosticStatus.ERROR
         elif self.faults.counts:
             level = DiagnosticStatus.WARN
-        ctl = self.controller
         values = {"cycles": self.cycles, "qp_failures": self.qp_failures,
                   "missed_deadlines": self.missed_deadlines, "rejected_inputs": self.rejected,
-                  "measurement_outliers": ctl.gate.outlier_count,
-                  "imu_outliers": self._imu_outliers(),
-                  "measurement_faults": ctl.gate.fault_count, "guard_cycles": self.guard_cycles,
+                  "guard_cycles": self.guard_cycles,
                   "resets": self.resets, "resyncs": self.resyncs, "imu_stale": self.imu_stale,
-                  "relaxed_cycles": getattr(ctl.solver, "relaxed_cycles", 0),
-                  "hard_qp_failures": getattr(ctl.solver, "hard_failures", 0),
-                  "budget_exhausted": getattr(ctl.solver, "budget_exhausted", 0),
-                  **{f"relaxation.{k}": v for k, v in getattr(ctl.solver, "degraded", {}).items()},
+                  **library_counters(self.controller),
                   "joint_states_period_ms": "unknown" if self.period.period is None
                   else f"{self.period.period * 1e3:.3f}",
                   "state_gaps": self.period.gaps,
                   "distance_fallbacks": self.distance_fallbacks,
                   "constraints_unpatched": self.constraints_bytes.unpatched,
-                  **{f"guard.{k}": v for k, v in ctl.guard.counts.items()},
                   **{f"events.{k}": v for k, v in sorted(self.faults.counts.items())}}
         status = DiagnosticStatus(
             level=level, name=f"{self.get_name()}: controller", hardware_id="qp_controller",
