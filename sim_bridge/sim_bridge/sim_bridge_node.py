@@ -373,6 +373,7 @@ class SimBridgeNode(Node):
     def _on_pause(self, request, response):
         with self._lock:
             self.driver.set_paused(bool(request.data))
+        self._on_diagnostics()  # the counters as of the pause: a runner's final figures
         response.success = True
         response.message = "paused" if self.paused else "running"
         return response

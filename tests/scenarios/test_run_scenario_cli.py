@@ -10,10 +10,10 @@ import yaml
 from controller_pkg.ros.scenario_runner import EXIT_REJECTED, EXIT_USAGE, main, sequence_domains
 
 
-def scenario_file(tmp_path, posture):
+def scenario_file(tmp_path, posture, sim=None):
     path = tmp_path / "short.yaml"
     path.write_text(yaml.safe_dump({
-        "name": "short", "duration": 0.4,
+        "name": "short", "duration": 0.4, **({"sim": sim} if sim else {}),
         "controller": {"tasks": {"posture": {"type": "posture", "kp": 10.0}}},
         "timeline": [{"t": 0.1, "posture": posture}]}))
     return str(path)
@@ -64,3 +64,23 @@ def test_several_formulations_need_a_formulation_in_out_and_distinct_domains(tmp
         lo = 1 if base <= 100 else 101
         assert domains[0] == base and len(set(domains)) == 5
         assert all(lo <= d <= lo + 99 for d in domains)
+
+
+@pytest.mark.parametrize("timeout", [0.5, 1e-4])
+def test_a_lockstep_run_says_whether_it_is_reproducible(tmp_path, capfd, timeout):
+    """A lockstep run whose simulator advanced without the answer (its lockstep timeout: a
+    stalled machine, here a timeout far below the controller's cycle) is not reproducible,
+    and the run says so (timeline.json, stderr); with the default timeout it is."""
+    out = tmp_path / "run"
+    code = main([scenario_file(tmp_path, {"L_ELBOW_P": -0.6},
+                               {"lockstep": {"timeout": timeout}}),
+                 "--out", str(out), "--no-analysis"])
+    err = capfd.readouterr().err
+    report = json.loads((out / "timeline.json").read_text())
+    assert code == 0, err
+    if timeout == 0.5:
+        assert report["reproducible"] and report["lockstep_timeouts"] == 0, report
+        assert "not reproducible" not in err
+    else:
+        assert not report["reproducible"] and report["lockstep_timeouts"] >= 10, report
+        assert "not reproducible" in err and "lockstep.timeout" in err

@@ -108,6 +108,9 @@ class TimelinePlayer(Node):
         self.status: ControllerStatus | None = None
         #: the controller's latest /diagnostics values (key -> text) and message
         self.diagnostics: dict[str, str] = {}
+        #: the simulator's latest /diagnostics values, and how many reports came
+        self.sim_diagnostics: dict[str, str] = {}
+        self.sim_reports = 0
         self.create_subscription(Clock, "/clock", self.on_clock, 100)
         self.create_subscription(ControllerStatus, "/controller/status", self.on_status, 10)
         self.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 10)
@@ -147,22 +150,37 @@ class TimelinePlayer(Node):
         self.status = msg
 
     def on_diagnostics(self, msg: DiagnosticArray):
-        """Keep the controller's counters by kind (the simulator's are not about the timeline)."""
+        """Keep the controller's and the simulator's latest counters by kind."""
         for st in msg.status:
+            values = {"message": st.message, **{kv.key: kv.value for kv in st.values}}
             if st.hardware_id == "qp_controller":
-                self.diagnostics = {"message": st.message,
-                                    **{kv.key: kv.value for kv in st.values}}
+                self.diagnostics = values
+            elif st.hardware_id == "mujoco":
+                self.sim_diagnostics = values
+                self.sim_reports += 1
 
     def rejections(self) -> int:
         """Inputs the controller rejected so far (its status counter; 0 before any status)."""
         return int(self.status.rejected_inputs) if self.status is not None else 0
 
     def report(self) -> dict:
-        """What was sent and what the controller rejected, for ``timeline.json``."""
+        """What was sent and what the controller rejected, for ``timeline.json``.
+
+        A lockstep run is reproducible (bit-identical ground truth run to run) unless one of
+        its two wall-clock timeouts fired: the simulator advanced without the answering
+        command (``lockstep.timeout``: its missed deadlines) or the controller ran a state
+        with an earlier IMU sample (``imu_timeout``: ``imu_stale``). Both mean the machine
+        stalled the loop; ``reproducible`` says whether that happened.
+        """
         events = {k: int(v) for k, v in self.diagnostics.items() if k.startswith("events.")}
-        return {"events_sent": len(self.fired), "rejected_inputs": self.rejections(),
-                "controller_events": events,
-                "last_error": self.diagnostics.get("message", "") if self.rejections() else ""}
+        out = {"events_sent": len(self.fired), "rejected_inputs": self.rejections(),
+               "controller_events": events,
+               "last_error": self.diagnostics.get("message", "") if self.rejections() else ""}
+        if self.scenario.sim.get("mode", "lockstep") != "realtime":
+            out["lockstep_timeouts"] = int(self.sim_diagnostics.get("missed_deadlines", 0))
+            out["imu_stale"] = int(self.status.imu_stale) if self.status is not None else 0
+            out["reproducible"] = out["lockstep_timeouts"] == 0 and out["imu_stale"] == 0
+        return out
 
     def on_clock(self, msg: Clock):
         """Track the sim time; log the events whose time has come."""
@@ -242,14 +260,38 @@ def wait_for_matches(executor, player: TimelinePlayer, topics, timeout: float = 
     player.destroy_client(client)
 
 
+def pause_at_end(executor, player: TimelinePlayer) -> None:
+    """Pause the simulator at the scenario's end and take its final counters.
+
+    The simulator publishes its diagnostics on a pause (its periodic report would miss up to
+    its last period).
+    """
+    seen = player.sim_reports
+    set_paused(executor, player, True)
+    deadline = time.monotonic() + DIAGNOSTICS_WAIT
+    while player.sim_reports == seen and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+
+
 def finish_timeline(executor, player: TimelinePlayer, out: Path) -> None:
-    """Write ``timeline.json``; after rejections, first wait for the diagnostics naming them."""
+    """Write ``timeline.json``; say on stderr when a lockstep run is not reproducible.
+
+    After rejections, first wait for the diagnostics naming them. Reproducible: see
+    :meth:`TimelinePlayer.report`.
+    """
     if player.rejections():
         before = dict(player.diagnostics)
         deadline = time.monotonic() + DIAGNOSTICS_WAIT
         while player.diagnostics == before and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-    (out / "timeline.json").write_text(json.dumps(player.report(), indent=1) + "\n")
+    report = player.report()
+    (out / "timeline.json").write_text(json.dumps(report, indent=1) + "\n")
+    if report.get("reproducible") is False:
+        print(f"[run_scenario] {player.scenario.name}: this lockstep run is not reproducible: "
+              f"{report['lockstep_timeouts']} command(s) came after the simulator's "
+              f"lockstep.timeout, {report['imu_stale']} state(s) ran with an earlier IMU "
+              "sample (imu_timeout): the machine stalled the loop; rerun on a quieter "
+              "machine, or raise both timeouts", file=sys.stderr)
 
 
 def check_output(out: Path, force: bool = False) -> None:
@@ -370,6 +412,7 @@ def run_in_process(scenario: Scenario, out: Path, timeout: float | None = None,
         _wait_for(executor, lambda: player.done, timeout or 60.0 + 20.0 * scenario.duration,
                   "the end of the scenario", player, t0)
         _progress(player, t0, final=True)
+        pause_at_end(executor, player)
         finish_timeline(executor, player, out)
     finally:
         for n in nodes:
@@ -517,7 +560,7 @@ class ProcessRun:
         _wait_for(executor, self._running, timeout or 60.0 + 20.0 * self.scenario.duration,
                   "the end of the scenario", player, t0, stop)
         _progress(player, t0, final=True)
-        set_paused(executor, player, True)
+        pause_at_end(executor, player)
         finish_timeline(executor, player, self.out)
 
     def stop(self) -> None:
