@@ -85,9 +85,9 @@ class CoalDistance(DistanceQuery):
         self._T2.setRotation(H2[:3, :3])
         self._T2.setTranslation(H2[:3, 3])
 
-    def set_pose1(self, H1: np.ndarray) -> None:  # noqa: D102
-        self._T1.setRotation(H1[:3, :3])
-        self._T1.setTranslation(H1[:3, 3])
+    def set_pose1(self, R1: np.ndarray, t1: np.ndarray) -> None:  # noqa: D102
+        self._T1.setRotation(R1)
+        self._T1.setTranslation(t1)
 
     def set_pose2(self, R2: np.ndarray, t2: np.ndarray) -> None:  # noqa: D102
         self._T2.setRotation(R2)

@@ -61,6 +61,22 @@ class CollisionPair:
         P1, P2 = self._place
         return (H1 if P1 is None else H1 @ P1), (H2 if P2 is None else H2 @ P2)
 
+    def _world_frames(self, data: pin.Data) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                      np.ndarray]:
+        """(R1, t1, R2, t2): world rotations (3x3) and translations (3,) of the geometries.
+
+        The values of :meth:`_world_poses`, without the 4x4 matrices of merged links.
+        """
+        out = []
+        for body, P in zip((self.body1, self.body2), self._place, strict=True):
+            M = data.oMi[body.joint_id]
+            if P is None:
+                out += (M.rotation, M.translation)
+            else:
+                H = M.homogeneous @ P
+                out += (H[:3, :3], H[:3, 3])
+        return tuple(out)
+
     def _fcl_query(self) -> FclDistance:
         """python-fcl on this pair at the poses of the last :meth:`distance` (cross-checks)."""
         if self._fcl is None:

@@ -49,8 +49,8 @@ class DistanceQuery:
         """Place both geometries at world poses H1, H2 (4x4)."""
         raise NotImplementedError
 
-    def set_pose1(self, H1: np.ndarray) -> None:
-        """Place body 1's geometry at world pose H1 (4x4)."""
+    def set_pose1(self, R1: np.ndarray, t1: np.ndarray) -> None:
+        """Place body 1's geometry at rotation R1 (3x3) and translation t1 (3,) in the world."""
         raise NotImplementedError
 
     def set_pose2(self, R2: np.ndarray, t2: np.ndarray) -> None:

@@ -44,8 +44,7 @@ def pairs_kinematics(
 def _pair_cycles(
     pairs: list["CollisionPair"], model: pin.Model, data: pin.Data, v: np.ndarray
 ) -> list["PairCycle"]:
-    """Query every pair, then the world twists, accelerations and Jacobian rows of all at once."""
-    cycles = [PairCycle(pair, data) for pair in pairs]
+    """The world twists and accelerations of all pairs at once, each query, then the rows."""
     masks = _stacked_masks(pairs, model)
     vm = (masks * v).T
     # world spatial velocities [v_O; w] (v_O: velocity of the body point at the world origin)
@@ -53,9 +52,10 @@ def _pair_cycles(
     # support; rows [body 2, body 1] of each pair
     V = (data.J @ vm).T.tolist()
     A = (data.dJ @ vm).T.tolist()
-    W = []
-    for k, c in enumerate(cycles):
-        c.kinematics(V[2 * k + 1], V[2 * k], A[2 * k + 1], A[2 * k])
+    cycles, W = [], []
+    for k, pair in enumerate(pairs):
+        c = PairCycle(pair, data, V[2 * k + 1], V[2 * k], A[2 * k + 1], A[2 * k])
+        cycles.append(c)
         W.append(c.n + c.pn2)
         W.append(c.n + c.pn1)
     G = np.array(W) @ data.J
@@ -81,13 +81,22 @@ def _stacked_masks(pairs: list["CollisionPair"], model: pin.Model) -> np.ndarray
 
 
 class PairCycle:
-    """One pair at one kinematics state: the distance query, the Jacobian row and the drift."""
+    """One pair at one kinematics state: the distance query, the Jacobian row and the drift.
 
-    def __init__(self, pair: "CollisionPair", data: pin.Data):
+    Built from the joints' world twists V_i and accelerations A_i at vdot = 0 ([v_O; w] lists
+    of 6), it holds the rate and n^T (a_2 - a_1) of the witness points fixed in their bodies.
+    Plain floats and 3-lists: numpy costs more than the arithmetic at size 3.
+    """
+
+    __slots__ = ("pair", "frames", "x1", "x2", "n", "delta", "pn1", "pn2", "dist", "dv",
+                 "rate", "n_acc", "twists", "J", "_results")
+
+    def __init__(self, pair: "CollisionPair", data: pin.Data, V1, V2, A1, A2):
         self.pair = pair
-        self.poses = H1, H2 = pair._world_poses(data)
+        self.frames = R1, t1, R2, t2 = pair._world_frames(data)
         query = pair.query
-        query.set_poses(H1, H2)
+        query.set_pose1(R1, t1)
+        query.set_pose2(R2, t2)
         pair._posed = self
         d, p1, p2 = query.query()
         self.x1, self.x2 = x1, x2 = p1.tolist(), p2.tolist()
@@ -101,13 +110,9 @@ class PairCycle:
             normal = pair._last_normal
             n = normal.tolist()
         self.n, self.delta = n, float(d)
-        self.pn1, self.pn2 = _cross(x1, n), _cross(x2, n)
+        self.pn1, self.pn2 = pn1, pn2 = _cross(x1, n), _cross(x2, n)
         self.dist = PairDistance(float(d), p1, p2, normal)
         self._results: dict[str, PairKinematics] = {}
-
-    def kinematics(self, V1, V2, A1, A2):
-        """Rate and n^T (a_2 - a_1) from the joints' world twists V_i and accelerations A_i."""
-        n, x1, x2, pn1, pn2 = self.n, self.x1, self.x2, self.pn1, self.pn2
         vo1, w1, vo2, w2 = V1[:3], V1[3:], V2[:3], V2[3:]
         vp1, vp2 = _add(vo1, _cross(w1, x1)), _add(vo2, _cross(w2, x2))
         self.dv = dv = [vp2[0] - vp1[0], vp2[1] - vp1[1], vp2[2] - vp1[2]]
@@ -115,7 +120,7 @@ class PairCycle:
         # n^T (a_2 - a_1), classical accelerations of the witness points fixed in their bodies
         self.n_acc = (_dot(n, A2[:3]) + _dot(pn2, A2[3:]) + _dot(n, _cross(w2, vp2))
                       - _dot(n, A1[:3]) - _dot(pn1, A1[3:]) - _dot(n, _cross(w1, vp1)))
-        self.twists = (vo1, w1), (vo2, w2)
+        self.twists = vo1, w1, vo2, w2
 
     def result(self, drift: str, kin: KinematicsState) -> PairKinematics:
         """The PairKinematics with the ``drift`` model's drift (computed once)."""
@@ -151,7 +156,7 @@ class PairCycle:
         placement is moved (no forward kinematics); eps is sized so that the witness point of
         body 2 moves by NORMAL_STEP relative to body 1.
         """
-        (vo1, w1), (vo2, w2) = self.twists
+        vo1, w1, vo2, w2 = self.twists
         n = self.n
         nd = _cross(w1, n)
         vo = [vo2[0] - vo1[0], vo2[1] - vo1[1], vo2[2] - vo1[2]]
@@ -161,14 +166,15 @@ class PairCycle:
         pair = self.pair
         if speed > 1e-18:
             eps = NORMAL_STEP / math.sqrt(speed)
-            H1, H2 = self.poses
+            R1, t1, R2, t2 = self.frames
             query = pair.query
             if pair._posed is not self:
-                query.set_pose1(H1)
+                query.set_pose1(R1, t1)
             pair._posed = None
             # R' = (I + eps [w]x) R: first order, its O(eps^2) non-orthogonality moves the
             # normal by O(eps^2), i.e. n-dot by O(eps), as the forward difference itself
-            r0, r1, r2, t2 = H2.T.tolist()  # columns (4-lists; the helpers use 0..2)
+            r0, r1, r2 = R2.T.tolist()  # columns
+            t2 = t2.tolist()
             c0, c1, c2 = _cross(w, r0), _cross(w, r1), _cross(w, r2)
             query.set_pose2(np.array((
                 (r0[0] + eps * c0[0], r1[0] + eps * c1[0], r2[0] + eps * c2[0]),
