@@ -8,6 +8,7 @@ import numpy as np
 
 from controller_pkg.errors import ControllerError
 from controller_pkg.estimator.estimator import EstimatedState, ImuReading, StateEstimator
+from controller_pkg.fast_init import fast_init
 from controller_pkg.kinematics import KinematicsState, update_kinematics
 from controller_pkg.qp.qp_builder import QpBuilder
 from controller_pkg.qp.qp_solver import QpSolver
@@ -16,6 +17,7 @@ from controller_pkg.robot_model import RobotModel
 from controller_pkg.safety import CommandGuard, JointMeasurementGate
 
 
+@fast_init
 @dataclass(frozen=True)
 class JointCommand:
     """Desired actuated-joint state, in the model's joint order.
@@ -33,6 +35,7 @@ class JointCommand:
     tau: np.ndarray
 
 
+@fast_init
 @dataclass(frozen=True)
 class PhaseTimes:
     """Wall-clock durations of the phases of one step, in [s].
@@ -93,6 +96,7 @@ class ConstraintState:
     relaxation: np.ndarray
 
 
+@fast_init
 @dataclass(frozen=True)
 class StepResult:
     """What one controller step produced.

@@ -4,7 +4,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controller_pkg.fast_init import fast_init
 
+
+@fast_init
 @dataclass(frozen=True)
 class PairDistance:
     """Result of one distance query.

@@ -9,11 +9,13 @@ import pinocchio as pin
 from controller_pkg.collision.drift import DELTA_FLOOR
 from controller_pkg.collision.pair_distance import PairDistance
 from controller_pkg.collision.vectors import cross
+from controller_pkg.fast_init import fast_init
 
 if TYPE_CHECKING:
     from controller_pkg.collision.collision_pair import CollisionPair
 
 
+@fast_init
 @dataclass(frozen=True)
 class PairKinematics:
     """Distance of two body-fixed points and its derivatives (see :mod:`controller_pkg.collision`).

@@ -8,6 +8,7 @@ import numpy as np
 
 from controller_pkg.constraints.acceleration_capacity import AccelerationCapacity
 from controller_pkg.constraints.bound import Bound
+from controller_pkg.fast_init import fast_init
 from controller_pkg.kinematics import KinematicsState
 from controller_pkg.robot_model import RobotModel
 
@@ -19,6 +20,7 @@ class ConstraintKind(enum.Enum):
     VELOCITY = "velocity"
 
 
+@fast_init
 @dataclass(frozen=True)
 class ConstraintRows:
     r"""A geometry evaluated at the current state, signed so that ``h >= 0`` is feasible.

@@ -5,10 +5,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controller_pkg.fast_init import fast_init
 from controller_pkg.kinematics import KinematicsState
 from controller_pkg.robot_model import RobotModel
 
 
+@fast_init
 @dataclass(frozen=True)
 class ContactRows:
     r"""A contact evaluated at the current state.

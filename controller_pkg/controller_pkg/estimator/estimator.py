@@ -7,8 +7,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller_pkg.errors import EstimationError
+from controller_pkg.fast_init import fast_init
 
 
+@fast_init
 @dataclass(frozen=True)
 class ImuReading:
     """One IMU sample.
@@ -22,6 +24,7 @@ class ImuReading:
     gyro: np.ndarray
 
 
+@fast_init
 @dataclass(frozen=True)
 class EstimatedState:
     """The robot's full state as estimated.

@@ -4,6 +4,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from controller_pkg.fast_init import fast_init
+
 
 @dataclass(frozen=True)
 class QpLayout:
@@ -55,6 +57,7 @@ class QpLayout:
         raise KeyError(name)
 
 
+@fast_init
 @dataclass(frozen=True)
 class QpProblem:
     r"""One QP, in ProxSuite's form.

@@ -5,9 +5,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controller_pkg.fast_init import fast_init
 from controller_pkg.qp.qp_problem import QpProblem
 
 
+@fast_init
 @dataclass(frozen=True)
 class QpSolution:
     """A solved QP.

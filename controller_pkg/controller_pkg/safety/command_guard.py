@@ -6,11 +6,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller_pkg.errors import ConfigurationError
+from controller_pkg.fast_init import fast_init
 
 #: Kinds of guard activation, in the order the guard applies them.
 GUARD_KINDS = ("non_finite", "velocity", "leash", "step", "position")
 
 
+@fast_init
 @dataclass(frozen=True)
 class GuardedCommand:
     """A command after the guard.

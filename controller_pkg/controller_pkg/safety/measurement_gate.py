@@ -5,8 +5,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller_pkg.errors import ConfigurationError
+from controller_pkg.fast_init import fast_init
 
 
+@fast_init
 @dataclass(frozen=True)
 class GatedJoints:
     """Joint positions after the gate.

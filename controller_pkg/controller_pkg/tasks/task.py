@@ -7,10 +7,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller_pkg.errors import TaskDefinitionError
+from controller_pkg.fast_init import fast_init
 from controller_pkg.kinematics import KinematicsState
 from controller_pkg.robot_model import RobotModel
 
 
+@fast_init
 @dataclass(frozen=True)
 class TaskTerms:
     r"""A task evaluated at the current state: the QP cost term it contributes.
