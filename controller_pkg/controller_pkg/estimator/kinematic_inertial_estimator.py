@@ -284,8 +284,8 @@ class KinematicInertialEstimator(StateEstimator):
                 omega = omega - data.oMi[j].rotation @ data.v[j].angular
             for a, (R_bj, _, p_ba, _) in zip(active, base_anchor, strict=True):
                 # base-frame velocity of the anchor point: lin + omega x p + R_bj v_j(p_ja) = 0
-                vj = data.v[a.joint_id].vector
-                v_point = vj[:3] + _cross(vj[3:], a.p_ja)
+                vj = data.v[a.joint_id]
+                v_point = vj.linear + _cross(vj.angular, a.p_ja)
                 nu[:3] -= _cross(omega, p_ba) + R_bj @ v_point
             nu[3:] = omega * len(active)
         else:

@@ -124,10 +124,11 @@ class ProxQpSolver(QpSolver):
             # next cycles crawl (relative-velocity rows: median 25 iterations against 1-2)
             self._qp.settings.initial_guess = _COLD_START
         res = self._qp.results
-        status = res.info.status
+        info = res.info
+        status = info.status
         x = res.x
-        self.last_iterations = int(res.info.iter)
-        self.last_outer_iterations = int(res.info.iter_ext)
+        self.last_iterations = iterations = int(info.iter)
+        self.last_outer_iterations = int(info.iter_ext)
         self.last_solve_time = time.perf_counter() - t0
         self.last_solve_cpu = time.thread_time() - c0
         # a NaN or Inf makes the sum non-finite (cheaper than np.isfinite(x).all())
@@ -139,7 +140,7 @@ class ProxQpSolver(QpSolver):
             if status != _MAX_ITER or not finite:
                 self.reset()
             return str(status)
-        return QpSolution(x.copy(), str(status), int(res.info.iter), reinit)
+        return QpSolution(x.copy(), str(status), iterations, reinit)
 
     def solve(self, problem: QpProblem) -> QpSolution:
         """See :meth:`QpSolver.solve`."""
