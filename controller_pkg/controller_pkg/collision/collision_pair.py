@@ -16,6 +16,14 @@ from controller_pkg.kinematics import KinematicsState
 _QUERIES: dict[str, type[DistanceQuery]] = {"coal": CoalDistance, "fcl": FclDistance}
 
 
+def _frame(M: pin.SE3, P: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation and translation of ``M`` times the 4x4 placement ``P`` (None: identity)."""
+    if P is None:
+        return M.rotation, M.translation
+    H = M.homogeneous @ P
+    return H[:3, :3], H[:3, 3]
+
+
 class CollisionPair:
     """Two collision bodies and their distance engine, queried for distance each cycle.
 
@@ -67,15 +75,10 @@ class CollisionPair:
 
         The values of :meth:`_world_poses`, without the 4x4 matrices of merged links.
         """
-        out = []
-        for body, P in zip((self.body1, self.body2), self._place, strict=True):
-            M = data.oMi[body.joint_id]
-            if P is None:
-                out += (M.rotation, M.translation)
-            else:
-                H = M.homogeneous @ P
-                out += (H[:3, :3], H[:3, 3])
-        return tuple(out)
+        P1, P2 = self._place
+        R1, t1 = _frame(data.oMi[self.body1.joint_id], P1)
+        R2, t2 = _frame(data.oMi[self.body2.joint_id], P2)
+        return R1, t1, R2, t2
 
     def _fcl_query(self) -> FclDistance:
         """python-fcl on this pair at the poses of the last :meth:`distance` (cross-checks)."""
