@@ -164,6 +164,17 @@ class QpBuilder:
         self._v_columns = slice(0, nv)
         for _, i0, i1 in self.layout.in_blocks[:self._n_contact_blocks]:
             self._l[i0:i1] = 0.0  # friction rows: F f >= 0
+        # views written every cycle, made once (a view costs about as much as a small write)
+        nv, fs, eq0 = self.layout.nv, self._fs, self.layout.eq_blocks[0][2]
+        ls = self._ls
+        self._H_ls, self._H0_ls, self._g_ls, self._Q_t = self._H[ls, ls], self._H0[ls, ls], \
+            self._g[ls], self._Q.T
+        self._A_eom, self._A_eom_f, self._b_eom = self._A[:eq0, :nv], self._A[:eq0, fs], \
+            self._b[:eq0]
+        self._T_v, self._T_f = self._T[:, :nv], self._T[:, fs]
+        self._Jf_base_t, self._Jf_joints_t = self._Jf[:, :6].T, self._Jf[:, 6:].T
+        self._l_tau, self._u_tau = self._l[tau], self._u[tau]
+        self._neg_tau_max = -self.tau_max
         # per block of C, the read-only array last written there: a contact's friction rows
         # or a geometry's Jacobian that come back as the same read-only array every cycle
         # (joint bounds, friction pyramids) are constant and written once
@@ -223,15 +234,15 @@ class QpBuilder:
         # equation of motion (1)
         T0 = self._T0
         if self.eliminate_torque:
-            A[:eq0, :nv] = M[:6]
-            np.negative(Jf[:, :6].T, out=A[:eq0, fs])
-            np.negative(N[:6], out=b[:eq0])
+            self._A_eom[:] = M[:6]
+            np.negative(self._Jf_base_t, out=self._A_eom_f)
+            np.negative(N[:6], out=self._b_eom)
             T = self._T  # rows of C: tau = M_a vdot - J_fa^T f + N_a
-            T[:, :nv] = M[6:]
-            np.negative(Jf[:, 6:].T, out=T[:, fs])
+            self._T_v[:] = M[6:]
+            np.negative(self._Jf_joints_t, out=self._T_f)
             T0[:] = N[6:]
-            np.subtract(-self.tau_max, T0, out=l[self._tau_rows])
-            np.subtract(self.tau_max, T0, out=u[self._tau_rows])
+            np.subtract(self._neg_tau_max, T0, out=self._l_tau)
+            np.subtract(self.tau_max, T0, out=self._u_tau)
             if self._sw_tau > 0:
                 np.multiply(T, self._sw_tau, out=Q[r:])
                 np.multiply(T0, -self._sw_tau, out=r_ls[r:])
@@ -239,9 +250,9 @@ class QpBuilder:
             A[:eq0, :nv] = M
             A[:eq0, fs] = -Jf.T
             b[:eq0] = -N
-        H, g, ls = self._H, self._g, self._ls
-        np.add(self._H0[ls, ls], Q.T @ Q, out=H[ls, ls])
-        np.matmul(Q.T, -r_ls, out=g[ls])
+        H, g, Qt = self._H, self._g, self._Q_t
+        np.add(self._H0_ls, Qt @ Q, out=self._H_ls)
+        np.matmul(Qt, -r_ls, out=self._g_ls)
         diagonal = self._H_diagonal
         for terms, cols in joint_terms:
             diagonal[cols] += terms.weight
