@@ -16,6 +16,14 @@ from controller_pkg.kinematics import KinematicsState
 _QUERIES: dict[str, type[DistanceQuery]] = {"coal": CoalDistance, "fcl": FclDistance}
 
 
+def _frame(M: pin.SE3, P: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation and translation of ``M`` times the 4x4 placement ``P`` (None: identity)."""
+    if P is None:
+        return M.rotation, M.translation
+    H = M.homogeneous @ P
+    return H[:3, :3], H[:3, 3]
+
+
 class CollisionPair:
     """Two collision bodies and their distance engine, queried for distance each cycle.
 
@@ -60,6 +68,17 @@ class CollisionPair:
         H2 = data.oMi[self.body2.joint_id].homogeneous
         P1, P2 = self._place
         return (H1 if P1 is None else H1 @ P1), (H2 if P2 is None else H2 @ P2)
+
+    def _world_frames(self, data: pin.Data) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                      np.ndarray]:
+        """(R1, t1, R2, t2): world rotations (3x3) and translations (3,) of the geometries.
+
+        The values of :meth:`_world_poses`, without the 4x4 matrices of merged links.
+        """
+        P1, P2 = self._place
+        R1, t1 = _frame(data.oMi[self.body1.joint_id], P1)
+        R2, t2 = _frame(data.oMi[self.body2.joint_id], P2)
+        return R1, t1, R2, t2
 
     def _fcl_query(self) -> FclDistance:
         """python-fcl on this pair at the poses of the last :meth:`distance` (cross-checks)."""
