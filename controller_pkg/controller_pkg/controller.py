@@ -249,6 +249,20 @@ class Controller:
         self._qdd = None
         self._t = None
 
+    def counters(self) -> dict[str, int]:
+        """The fault counters of the gate, the estimator, the solver and the guard, by name.
+
+        Cumulative over :meth:`reset` (a restart does not erase what happened before it).
+        """
+        solver, gate = self.solver, self.gate
+        return {"measurement_outliers": gate.outlier_count, "measurement_faults": gate.fault_count,
+                "imu_outliers": int(getattr(self.estimator, "imu_outliers", 0)),
+                "relaxed_cycles": getattr(solver, "relaxed_cycles", 0),
+                "hard_qp_failures": getattr(solver, "hard_failures", 0),
+                "budget_exhausted": getattr(solver, "budget_exhausted", 0),
+                **{f"relaxation.{k}": v for k, v in getattr(solver, "degraded", {}).items()},
+                **{f"guard.{k}": v for k, v in self.guard.counts.items()}}
+
     def hold(self) -> JointCommand | None:
         """Hold the last valid command; the next step re-synchronises the reference."""
         self._resync = True

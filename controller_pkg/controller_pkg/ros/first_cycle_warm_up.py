@@ -33,18 +33,6 @@ class WarmUp(NamedTuple):
     counted: dict[str, int]
 
 
-def library_counters(controller: Controller) -> dict[str, int]:
-    """The controller library's fault counters (gate, estimator, solver, guard), by name."""
-    solver, gate = controller.solver, controller.gate
-    return {"measurement_outliers": gate.outlier_count, "measurement_faults": gate.fault_count,
-            "imu_outliers": int(getattr(controller.estimator, "imu_outliers", 0)),
-            "relaxed_cycles": getattr(solver, "relaxed_cycles", 0),
-            "hard_qp_failures": getattr(solver, "hard_failures", 0),
-            "budget_exhausted": getattr(solver, "budget_exhausted", 0),
-            **{f"relaxation.{k}": v for k, v in getattr(solver, "degraded", {}).items()},
-            **{f"guard.{k}": v for k, v in controller.guard.counts.items()}}
-
-
 def warm_up(controller: Controller,
             builders: Sequence[Callable[[StepResult], object]]) -> WarmUp:
     """One step on the reference posture, each message built from it, then a reset.
@@ -58,9 +46,9 @@ def warm_up(controller: Controller,
         what failed ("" when done; the first real cycle then pays the cost) and what the
         step counted.
     """
-    before = library_counters(controller)
+    before = controller.counters()
     failed = _step_and_build(controller, builders)
-    after = library_counters(controller)
+    after = controller.counters()
     return WarmUp(failed, {k: v - before.get(k, 0) for k, v in after.items()
                            if v != before.get(k, 0)})
 

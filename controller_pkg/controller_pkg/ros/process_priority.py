@@ -25,6 +25,7 @@ Without it (:func:`can_promote`) they start at normal priority.
 """
 
 import os
+import resource
 
 #: SCHED_FIFO priority of the loop's processes in real-time runs (1-99; ros2_control uses 50).
 DEFAULT_PRIORITY = 50
@@ -36,8 +37,6 @@ BACKGROUND_NICE = 19
 
 def can_promote() -> bool:
     """Whether this process may raise a process's priority back (root or RLIMIT_NICE >= 20)."""
-    import resource
-
     return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_NICE)[0] >= 20
 
 

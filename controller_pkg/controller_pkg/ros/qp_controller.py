@@ -49,7 +49,7 @@ from controller_pkg.ros import conversions as conv
 from controller_pkg.ros.command_output import INTERFACES, make_output
 from controller_pkg.ros.constraint_states_serializer import ConstraintStatesSerializer
 from controller_pkg.ros.executors import make_executor, spin_until_shutdown
-from controller_pkg.ros.first_cycle_warm_up import library_counters, warm_up
+from controller_pkg.ros.first_cycle_warm_up import warm_up
 from controller_pkg.ros.sensor_cdr import JointStateReader, JointStateSample, read_imu
 from controller_pkg.ros.startup import EXIT_CONFIGURATION, start_node_process
 from controller_pkg.ros.visualization_publisher import (
@@ -697,7 +697,7 @@ class QpControllerNode(Node):
                   "missed_deadlines": self.missed_deadlines, "rejected_inputs": self.rejected,
                   "guard_cycles": self.guard_cycles,
                   "resets": self.resets, "resyncs": self.resyncs, "imu_stale": self.imu_stale,
-                  **library_counters(self.controller),
+                  **self.controller.counters(),
                   "joint_states_period_ms": "unknown" if self.period.period is None
                   else f"{self.period.period * 1e3:.3f}",
                   "state_gaps": self.period.gaps,
