@@ -14,6 +14,8 @@ factor >= 5 (2 processes), >= 3 with the recorder; latency p99 <= 1 ms.
         [--observer-latency]   # without --recorder: latency as a third process sees it
         [--no-viewer-topics]   # /tf and /controller/markers off, to see what they cost
         [--rt-priority 50]     # sim_bridge and qp_controller under SCHED_FIFO
+        [--cpus auto|none|S,C] # their CPUs, as run_scenario pins them (default auto)
+        [--vs-unpinned]        # each run also unpinned, interleaved: the ratio pair by pair
 """
 
 import argparse
@@ -34,7 +36,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from controller_pkg.ros.process_priority import make_realtime
+from controller_pkg.ros.process_priority import loop_cpus, make_realtime, pin
+from controller_pkg.ros.scenario_runner import parse_cpus
 
 
 class Observer(Node):
@@ -124,7 +127,7 @@ DIAGNOSTICS_PERIOD = 0.1
 
 
 def run_once(seconds: float, folder: str, recorder: bool = False, viewer: bool = True,
-             priority: int = 0, observer_latency: bool = False) -> dict:
+             priority: int = 0, observer_latency: bool = False, cpus=None) -> dict:
     params = os.path.join(folder, "sim.yaml")
     with open(params, "w") as f:
         yaml.safe_dump({"sim_bridge": {"ros__parameters": {
@@ -149,6 +152,10 @@ def run_once(seconds: float, folder: str, recorder: bool = False, viewer: bool =
         subprocess.Popen([shutil.which("qp_controller"), "--ros-args", *off],
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
     ]
+    for p, cpu in zip(procs[-2:], cpus or (), strict=False):  # spawned: threads inherit it
+        refused = pin(p.pid, cpu)
+        if refused:
+            print(f"{refused}: not pinned")
     for p in procs[-2:] if priority else ():  # sim_bridge and qp_controller
         refused = make_realtime(p.pid, priority)
         if refused:
@@ -214,18 +221,32 @@ def main():
                         "run_scenario does in real time): the loop's speed without the "
                         "machine's other load; 0: normal scheduling. Not with --recorder: a "
                         "lockstep loop under SCHED_FIFO never sleeps and starves it")
+    parser.add_argument("--cpus", default="auto", metavar="SIM,CONTROLLER",
+                        help="CPUs of sim_bridge and qp_controller, as run_scenario pins them "
+                        "(auto: the first two this process may use; none: not pinned)")
+    parser.add_argument("--vs-unpinned", action="store_true",
+                        help="each run pinned, then unpinned: both medians and the pair ratios")
     args = parser.parse_args()
+    try:
+        cpus = parse_cpus(args.cpus)
+    except ValueError as exc:
+        parser.error(f"--cpus {args.cpus}: {exc}")
+    cpus = loop_cpus() if cpus == "auto" else cpus
     if args.rt_priority and args.recorder:
         parser.error("--rt-priority with --recorder: the loop would starve the recorder")
     rclpy.init()
-    rtfs, lats, cpus, budgets = [], [], [], []
+    rtfs, lats, cpus_used, budgets, unpinned = [], [], [], [], []
     with tempfile.TemporaryDirectory() as folder:
         for i in range(args.runs):
+            if args.vs_unpinned:
+                u = run_once(args.seconds, folder, args.recorder, not args.no_viewer_topics,
+                             args.rt_priority, args.observer_latency and not args.recorder)
+                unpinned.append(u["rtf"])
             r = run_once(args.seconds, folder, args.recorder, not args.no_viewer_topics,
-                         args.rt_priority, args.observer_latency and not args.recorder)
+                         args.rt_priority, args.observer_latency and not args.recorder, cpus)
             rtfs.append(r["rtf"])
             lats.append(r["latency"])
-            cpus.append(r["cpu"])
+            cpus_used.append(r["cpu"])
             budgets.append(r["budget"])
             print(f"run {i}: real-time factor {r['rtf']:.2f}x, {_latency(r['latency'])}; "
                   "CPU per cycle "
@@ -241,7 +262,12 @@ def main():
           f"{np.median(rtfs):.2f}x (target >= {3 if args.recorder else 5}); state-to-command "
           f"{_latency(allat)} (target p99 <= 1 ms); CPU per cycle "
           "(user + system, median of runs; less load-dependent than wall time) "
-          + ", ".join(f"{n} {1e6 * np.median([c[n] for c in cpus]):.0f} us" for n in cpus[0]))
+          + ", ".join(f"{n} {1e6 * np.median([c[n] for c in cpus_used]):.0f} us"
+                      for n in cpus_used[0]) + f"; sim, controller on CPUs {cpus or 'any'}")
+    if unpinned:
+        print(f"unpinned, interleaved: real-time factor median {np.median(unpinned):.2f}x; "
+              "pinned / unpinned pair by pair "
+              + ", ".join(f"{a / b:.2f}" for a, b in zip(rtfs, unpinned, strict=True)))
     if args.recorder:
         print("cycle budget from the bag (publish times, median of runs' medians): " + ", ".join(
             f"{leg} {1e3 * np.median([b[leg] for b in budgets]):.2f} ms" for leg in budgets[0]))

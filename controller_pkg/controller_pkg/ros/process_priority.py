@@ -22,6 +22,16 @@ the background (:func:`make_background`, nice 19): their start-up then takes the
 playing loop leaves idle rather than half of the loop's own; when their turn comes,
 :func:`promote` gives every thread of theirs nice 0 back, which needs the privilege too.
 Without it (:func:`can_promote`) they start at normal priority.
+
+A core each (:func:`loop_cpus`, :func:`pin`): the simulator and the controller run on two
+different CPUs, every thread of each. A lockstep loop is a relay (state -> controller ->
+command -> simulator): the kernel wakes the process a message is for on the core of the one
+that sent it (wake-affine), so both shared one core, each one's caches cold after the other's
+turn, and the work each does after its answer (the simulator's ground truth and /tf, the
+controller's constraint states, viewer topics and status) delayed the other instead of
+overlapping it. Pinned, on this 2-core machine: lockstep 2.51-2.68x real time against
+1.77-2.27x, with the recorder 1.96-2.21x against 1.60-1.98x (interleaved pairs, load 1-3.6).
+The recorder and the scenario player stay free to run on any core.
 """
 
 import os
@@ -75,6 +85,32 @@ def promote(pid: int, priority: int = 0) -> str:
             continue  # the thread ended meanwhile
         except OSError as exc:
             return f"priority {priority or 'nice 0'} refused ({exc.strerror})"
+    return ""
+
+
+def loop_cpus() -> tuple[int, int] | None:
+    """(simulator's CPU, controller's CPU): the first two this process may use; None with one."""
+    allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    return (allowed[0], allowed[1]) if len(allowed) >= 2 else None
+
+
+def pin(pid: int, cpu: int) -> str:
+    """Run every thread of process ``pid`` (and those it creates from now on) on CPU ``cpu``.
+
+    Returns:
+        "" when done, otherwise why not (the process keeps running on any CPU).
+    """
+    try:
+        threads = [int(t) for t in os.listdir(f"/proc/{pid}/task")]
+    except OSError as exc:
+        return f"its threads are not readable ({exc.strerror})"
+    for tid in threads:
+        try:
+            os.sched_setaffinity(tid, {cpu})
+        except ProcessLookupError:
+            continue  # the thread ended meanwhile
+        except OSError as exc:
+            return f"CPU {cpu} refused ({exc.strerror})"
     return ""
 
 

@@ -40,7 +40,9 @@ from controller_pkg.ros.executors import make_executor
 from controller_pkg.ros.process_priority import (
     DEFAULT_PRIORITY,
     can_promote,
+    loop_cpus,
     make_background,
+    pin,
     promote,
 )
 from controller_pkg.ros.stop_signals import StopSignals
@@ -439,7 +441,8 @@ class ProcessRun:
     Everything of the run is in ROS domain ``domain_id``, so the nodes of the next run can
     start while this one plays (:func:`run_sequence`). :meth:`launch` starts the nodes at once
     (the simulator paused: ``start_paused``); :meth:`play` arms the timeline once the recorder
-    matched every publisher, puts the loop's processes under SCHED_FIFO (in real time), resumes
+    matched every publisher, puts the loop's processes on a CPU each and under SCHED_FIFO (in
+    real time), resumes
     the simulator and returns at the scenario's end with the loop paused again (the recorder
     then drains an idle graph); :meth:`stop` sends SIGINT to the nodes, :meth:`close` waits for
     them.
@@ -453,15 +456,20 @@ class ProcessRun:
             default in real time, 0 in lockstep.
         domain_id: the run's ROS_DOMAIN_ID (None: this process's).
         stop: the stop flag (SIGINT/SIGTERM) checked while waiting.
+        cpus: (simulator's CPU, controller's CPU) while the loop runs
+            (:func:`~controller_pkg.ros.process_priority.pin`); None: not pinned; default
+            :func:`~controller_pkg.ros.process_priority.loop_cpus`.
     """
 
     def __init__(self, scenario: Scenario, out: Path, force: bool = False,
                  priority: int | None = None, domain_id: int | None = None,
-                 stop: StopSignals | None = None):
+                 stop: StopSignals | None = None, cpus: tuple[int, int] | None | str = "auto"):
         self.scenario, self.out, self.stop_flag = scenario, out, stop
         self.lockstep = scenario.sim.get("mode", "lockstep") != "realtime"
         default = 0 if self.lockstep else DEFAULT_PRIORITY
         self.priority = default if priority is None else priority
+        self.cpus = dict(zip(("sim_bridge", "qp_controller"),
+                             loop_cpus() if cpus == "auto" else cpus or (), strict=False))
         self.domain_id = int(os.environ.get("ROS_DOMAIN_ID", "0")) if domain_id is None \
             else domain_id
         self.files = prepare_output(scenario, out, force)["files"]
@@ -508,8 +516,13 @@ class ProcessRun:
             self.background = False
 
     def _make_loop_realtime(self) -> None:
-        """The loop's processes ready: SCHED_FIFO on every thread (real time only)."""
+        """The loop's processes ready: a CPU each, SCHED_FIFO (real time only), every thread."""
         for name, proc in self.procs.items():
+            if name in self.cpus:
+                refused = pin(proc.pid, self.cpus[name])
+                if refused:
+                    print(f"[run_scenario] {name}: {refused}; it runs on any CPU",
+                          file=sys.stderr)
             if self._fifo(name):
                 self._refused(name, promote(proc.pid, self.priority))
 
@@ -590,7 +603,7 @@ class ProcessRun:
 
 
 def run_processes(scenario: Scenario, out: Path, timeout: float | None = None,
-                  force: bool = False, priority: int | None = None) -> Path:
+                  force: bool = False, priority: int | None = None, cpus="auto") -> Path:
     """Play ``scenario`` with sim_bridge, qp_controller and mcap_recorder as processes.
 
     Args:
@@ -599,8 +612,9 @@ def run_processes(scenario: Scenario, out: Path, timeout: float | None = None,
         timeout: wall time allowed for the scenario in [s] (None: from its duration).
         force: replace the contents of a non-empty ``out``.
         priority: see :class:`ProcessRun`.
+        cpus: see :class:`ProcessRun`.
     """
-    return run_sequence([(scenario, out)], timeout, force, priority)[0]
+    return run_sequence([(scenario, out)], timeout, force, priority, cpus)[0]
 
 
 def sequence_domains(base: int, n: int) -> list[int]:
@@ -610,7 +624,8 @@ def sequence_domains(base: int, n: int) -> list[int]:
 
 
 def run_sequence(runs: list[tuple[Scenario, Path]], timeout: float | None = None,
-                 force: bool = False, priority: int | None = None) -> list[Path]:
+                 force: bool = False, priority: int | None = None,
+                 cpus="auto") -> list[Path]:
     """Play runs one after the other, each one's nodes starting while the previous one plays.
 
     Each run is a :class:`ProcessRun` in a ROS domain of its own (:func:`sequence_domains`),
@@ -624,7 +639,7 @@ def run_sequence(runs: list[tuple[Scenario, Path]], timeout: float | None = None
     """
     stop = StopSignals()
     domains = sequence_domains(int(os.environ.get("ROS_DOMAIN_ID", "0")), len(runs))
-    plays = [ProcessRun(scenario, out, force, priority, d, stop)
+    plays = [ProcessRun(scenario, out, force, priority, d, stop, cpus)
              for (scenario, out), d in zip(runs, domains, strict=True)]
     launched = []
 
@@ -641,6 +656,20 @@ def run_sequence(runs: list[tuple[Scenario, Path]], timeout: float | None = None
         for run in launched:
             run.close()
     return [out / "bag" for _, out in runs]
+
+
+def parse_cpus(text: str) -> tuple[int, int] | None | str:
+    """``--cpus``: "auto", "none" (None) or two distinct CPUs this process may use."""
+    if text in ("auto", "none"):
+        return None if text == "none" else text
+    try:
+        cpus = tuple(int(c) for c in text.split(","))
+    except ValueError:
+        raise ValueError("expected 'auto', 'none' or two CPU numbers, e.g. 0,1") from None
+    allowed = sorted(os.sched_getaffinity(0))
+    if len(cpus) != 2 or cpus[0] == cpus[1] or not set(cpus) <= set(allowed):
+        raise ValueError(f"expected two distinct CPUs among {allowed}")
+    return cpus
 
 
 def analyze_run(out: Path) -> int:
@@ -676,6 +705,10 @@ def main(argv=None) -> int:
                         help="SCHED_FIFO priority (1-99) of sim_bridge and qp_controller; 0: "
                         f"normal scheduling (default: {DEFAULT_PRIORITY} with --realtime, "
                         "0 in lockstep; refused without the privilege, then said)")
+    parser.add_argument("--cpus", default="auto", metavar="SIM,CONTROLLER",
+                        help="CPUs of sim_bridge and qp_controller while the loop runs, e.g. "
+                        "0,1; 'none': not pinned (default 'auto': the first two CPUs this "
+                        "process may use, none with a single one)")
     parser.add_argument("--no-analysis", action="store_true", help="record only")
     args = parser.parse_args(argv if argv is not None else rclpy.utilities.remove_ros_args()[1:])
     formulations = args.formulation.split(",") if args.formulation else [None]
@@ -699,12 +732,17 @@ def main(argv=None) -> int:
     if args.rt_priority is not None and not 0 <= args.rt_priority <= 99:
         print(f"run_scenario: --rt-priority {args.rt_priority} is not in 0-99", file=sys.stderr)
         return EXIT_USAGE
+    try:
+        cpus = parse_cpus(args.cpus)
+    except ValueError as exc:
+        print(f"run_scenario: --cpus {args.cpus}: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     try:  # every folder is checked before anything starts
         if args.in_process:
             for scenario, out in runs:
                 run_in_process(scenario, out, force=args.force)
         else:
-            run_sequence(runs, force=args.force, priority=args.rt_priority)
+            run_sequence(runs, force=args.force, priority=args.rt_priority, cpus=cpus)
     except FileExistsError as exc:
         print(f"run_scenario: {exc}", file=sys.stderr)
         return EXIT_USAGE
