@@ -95,10 +95,11 @@ def test_joint_figures_are_the_torque_left_after_gravity_over_the_inertia(standi
             assert abs(tau[j]) == pytest.approx(robot.limits.tau_max[j - 6], rel=1e-9)
         else:
             assert a == pytest.approx(servo)
-    # the base and the legs (they carry the feet) give nothing; the wrist is servo-limited
+    # the base and the legs (they carry the feet) have no figure (no budget); the wrist is
+    # servo-limited
     legs = [6 + robot.joint_index(f"{s}_{j}") for s in "LR"
             for j in ("HIP_P", "HIP_R", "HIP_Y", "KNEE", "ANKLE_R", "ANKLE_P")]
-    assert not capacity.joint[:6].any() and not capacity.joint[legs].any()
+    assert np.isinf(capacity.joint[:6]).all() and np.isinf(capacity.joint[legs]).all()
     wrist = robot.joint_index("R_WRIST_Y")
     assert capacity.joint[6 + wrist] == pytest.approx(
         2 * robot.limits.v_max[wrist] / (VELOCITY_REVERSAL_PERIODS * DT))
@@ -146,3 +147,36 @@ def test_rows_with_a_max_keep_every_other_field(standing):
     assert out.a_max is a
     assert all(getattr(out, f.name) is getattr(rows, f.name)
                for f in dataclasses.fields(rows) if f.name != "a_max")
+
+
+def test_rows_that_move_no_counted_joint_have_no_figure(standing):
+    robot, _, capacity = standing
+    J = np.zeros((3, robot.nv))
+    J[0, 2] = 1.0  # the base alone
+    J[1, 6 + robot.joint_index("L_KNEE")] = 1.0  # a leg alone
+    J[2, [6 + robot.joint_index("L_KNEE"), 6 + robot.joint_index("R_ELBOW_P")]] = 1.0, 0.5
+    a = capacity.along(J)
+    assert np.isinf(a[:2]).all()
+    # a row moving the arm and a leg counts the arm alone
+    assert a[2] == pytest.approx(0.5 * capacity.joint[6 + robot.joint_index("R_ELBOW_P")])
+
+
+def test_a_stance_legs_limit_rows_stay_out_of_the_qp_far_from_their_limits():
+    # the default joint-limit rows bound the legs too; with a zero figure there, the budget's
+    # early activation (hd^2 >= a_max h) put them in the QP at any approach, anywhere in the
+    # range (com_polygon_moving_004: 11-15 leg rows toggling in and out, 1.7 rad from a limit)
+    controller = build_controller({"tasks": {"posture": {"type": "posture", "kp": 10.0}}})
+    robot, builder = controller.robot, controller.builder
+    v = np.zeros(robot.nv)
+    legs = [n for n in robot.joint_names if n.split("_")[1] in ("HIP", "KNEE", "ANKLE")]
+    for n in legs:
+        v[6 + robot.joint_index(n)] = -0.05  # every leg joint moving down, slowly
+    kin = update_dynamics(robot, make_kinematics(robot, robot.q_reference.copy(), v))
+    builder.reset(kin)
+    problem = builder.build(kin, 0.0)
+    pairs = [p.name for p in builder.constraints]
+    rows, frows = problem.constraint_rows[pairs.index("joint_limits")]
+    leg_rows = [i for i, r in enumerate(rows.row_names) if r.split(":")[0] in legs]
+    far = [i for i in leg_rows if rows.h[i] > 0.2 and rows.hd[i] < 0.0]
+    assert len(far) >= 10
+    assert not frows.active[far].any(), [rows.row_names[i] for i in far if frows.active[i]]

@@ -8,16 +8,21 @@ the state at the latch; this module says how much the robot can give, per row, f
   than reverses its velocity range in a few control periods,
   :math:`2 \dot q_{max,j} / (n\,dt)` with n = :data:`VELOCITY_REVERSAL_PERIODS` (the actuator's
   servo, not the torque, limits the distal joints: JVRC-1's wrist would give 7e4 rad/s^2);
-  joints that carry a contact (the legs) get 0: their acceleration moves the base, which the
-  contacts and the balance hold;
+  the base and the joints that carry a contact (the legs) have no figure (inf: no budget):
+  their acceleration moves the base, which the contacts and the balance hold, so what a
+  stance knee can be given is not its torque over its inertia. (They had 0 before, and with
+  a joint-limit row on every joint the budget's early activation, :math:`\dot h^2 \geq
+  a_{max} h`, then put a leg's rows in the QP at any approach, a noise's, anywhere in its
+  range: they toggled in and out every few cycles with rate_min's gains);
 - any other row :math:`\ddot h = J \dot v + \ldots` gets the largest :math:`J \dot v` over the
   ellipsoid :math:`\sum_j (\dot v_j / a_j)^2 \leq 1` inscribed in the box
-  :math:`|\dot v_j| \leq a_j`,
+  :math:`|\dot v_j| \leq a_j`, over the joints that have a figure,
 
   .. math:: a_{row} = \| J_{a} \odot a \|_2
 
   exact for one joint, between the best single joint and the box for several (conservative:
   the box's corner would need every joint at its limit at once, and the inertia couples them);
+  a row that moves none of them (the base's, the legs' alone) has no figure either (inf);
 - a CoM row (:meth:`com_rows`) gets what the ZMP allows, see there.
 
 The figures are computed once per cycle (:meth:`update`, O(nv)) and per row in O(nv); the
@@ -70,14 +75,17 @@ class AccelerationCapacity:
                  dt: float):
         self.robot = robot
         self._tau_max = np.asarray(tau_max, dtype=float)
-        free = np.ones(robot.n_joints)
-        free[support_joints(robot, contacts) - 6] = 0.0
-        self._free = free  # 1 where a joint's acceleration counts
+        counted = np.zeros(robot.nv)
+        counted[6:] = 1.0
+        counted[support_joints(robot, contacts)] = 0.0
+        self._counted = counted  # 1 where a joint's acceleration counts
         self._servo = 2.0 * robot.limits.v_max / (VELOCITY_REVERSAL_PERIODS * dt)
         self._g = float(np.linalg.norm(robot.model.gravity.linear))
         self._contacts = list(contacts)
-        #: per velocity index, [unit/s^2]: 0 for the base and the joints carrying a contact
-        self.joint = np.zeros(robot.nv)
+        #: per velocity index, [unit/s^2]: inf (no figure) for the base and the joints
+        #: carrying a contact
+        self.joint = np.where(counted > 0.0, 0.0, np.inf)
+        self._joint_counted = np.zeros(robot.nv)  # joint, 0 where it has no figure
         #: the support polygon's corners in the world, shape (k, 3) (k = 0: no contact)
         self.corners = np.zeros((0, 3))
         self._corners_xy_T, self._ground = np.zeros((2, 0)), 0.0
@@ -99,19 +107,25 @@ class AccelerationCapacity:
     def update(self, kin: KinematicsState) -> "AccelerationCapacity":
         """The figures at ``kin`` (kinematics and dynamics updated); returns self."""
         d = kin.data
-        a = self.joint[6:]
+        a = self._joint_counted[6:]
         np.divide(self._tau_max - np.abs(d.nle[6:]), np.diagonal(d.M)[6:], out=a)
         np.minimum(a, self._servo, out=a)
         np.maximum(a, 0.0, out=a)
-        a *= self._free
+        a *= self._counted[6:]
+        np.copyto(self.joint, self._joint_counted, where=self._counted > 0.0)
         com = d.com[0]
         self._g_over_z = self._g / max(com[2] - self._ground, MIN_COM_HEIGHT)
         self._com_xy = com[:2].copy()
         return self
 
     def along(self, J: np.ndarray) -> np.ndarray:
-        r"""Rows' figures :math:`\|J \odot a\|_2` in [unit/s^2], shape (m,), for J (m, nv)."""
-        return np.sqrt(np.square(J) @ np.square(self.joint))
+        r"""Rows' figures :math:`\|J \odot a\|_2` in [unit/s^2], shape (m,), for J (m, nv).
+
+        Over the joints that have a figure; inf for a row that moves none of them.
+        """
+        J2 = np.square(J)
+        a = np.sqrt(J2 @ np.square(self._joint_counted))
+        return np.where(J2 @ self._counted > 0.0, a, np.inf)
 
     def com_rows(self, normals: np.ndarray) -> np.ndarray | None:
         r"""Deceleration of CoM rows :math:`h_k = n_k^T c_{xy} - b_k` the ZMP allows, (m,).
