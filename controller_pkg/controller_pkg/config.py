@@ -25,7 +25,7 @@ Schema (every key optional unless marked; ranges are checked, errors name the pa
       wall_clock: auto              # auto | on | off: the wall clock caps too (auto: in real
                                     # time, build_controller's realtime: the node's unless
                                     # its `lockstep` parameter is true)
-      settle_cycles: 20             # cycles with nothing relaxed before the hard QP again
+      settle_cycles: 20             # relaxed cycles before the hard QP is tried again
     contacts:                       # default: JVRC-1's two feet
       left_foot: {frame: L_ANKLE_P_S, sole_center: [0.038, 0, -0.1077],
                   sole_half_size: [0.099, 0.042], mu: 0.7, gamma: 10.0}
@@ -42,7 +42,10 @@ Schema (every key optional unless marked; ranges are checked, errors name the pa
       com: {type: com, axes: [0, 1], kp: 10.0, target: null}
     constraints:                    # name -> geometry fields + formulation
       left_shoulder: {type: joint_position, joints: [L_SHOULDER_R, L_SHOULDER_P],
-                      formulation: {type: adaptive_gains, h_d: 0.1},
+                      formulation: {type: adaptive_gains, h_d: 0.1,
+                                    activation: auto},  # auto | binding | margin; auto:
+                                            # the geometry's rule (margin for com_polygon
+                                            # and balance, binding for the others)
                       priority: 1}          # when relaxed: 1 first; default by geometry
                                             # (joint limits 1, balance 2, com_polygon 3,
                                             # others 4)
@@ -291,8 +294,14 @@ def build_constraints(robot: RobotModel, cfg: Mapping):
         geometry = GEOMETRIES[kind].from_config(name, robot, ccfg)
         fargs = {k: v for k, v in fcfg.items() if k != "type"}
         formulation = FORMULATIONS[fkind].from_config(fargs, f"{where}.formulation")
-        pairs.append(ConstraintPair(geometry, formulation, priority))
+        pairs.append(_pair(geometry, formulation, priority))
     return pairs
+
+
+def _pair(geometry, formulation, priority: int | None) -> ConstraintPair:
+    """The constraint, its formulation suited to its geometry (``Formulation.suit``)."""
+    formulation.suit(geometry)
+    return ConstraintPair(geometry, formulation, priority)
 
 
 def _priority(value, where: str) -> int | None:
@@ -341,7 +350,7 @@ def build_balance(robot: RobotModel, cfg: Mapping, contacts) -> list[ConstraintP
     section, formulation, priority = default
     geometry = SupportPolygon("balance", robot, contacts,
                               _number(section, "margin", "balance", 0.02, low=0.0))
-    return [ConstraintPair(geometry, formulation, priority)]
+    return [_pair(geometry, formulation, priority)]
 
 
 def build_joint_limits(robot: RobotModel, cfg: Mapping,
@@ -365,7 +374,7 @@ def build_joint_limits(robot: RobotModel, cfg: Mapping,
         return []
     margin = _number(section, "margin", "joint_limits", JOINT_LIMITS_MARGIN, low=0.0)
     geometry = JointPositionBounds("joint_limits", robot, joints, margin=margin)
-    return [ConstraintPair(geometry, formulation, priority)]
+    return [_pair(geometry, formulation, priority)]
 
 
 def keep_com_polygons_within_reach(robot: RobotModel, constraints, contacts) -> None:

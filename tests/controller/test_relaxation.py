@@ -141,6 +141,21 @@ def test_the_hard_qp_is_tried_again_once_nothing_was_relaxed_for_a_while(robot):
     assert "PROXQP_SOLVED" in statuses[3] and "PROXQP_SOLVED" in statuses[4]
 
 
+def test_the_hard_qp_is_tried_again_every_settle_cycles_while_relaxing(robot):
+    # a cascade on a feasible problem reports slacks of its task weight times the rows'
+    # multipliers: waiting for a cycle with nothing relaxed kept com_polygon_moving_004
+    # relaxed for 655 cycles after one hard attempt out of its iterations
+    ctl = build_controller(config(constraints=KNEES, qp={"settle_cycles": 3}), robot)
+    q, v = standing_q(robot), np.zeros(robot.nv)
+    with pytest.raises(SolveBudgetExhausted):  # cold (as above)
+        ctl.step(0.0, q[7:], imu(q, v))
+    failures = []
+    for k in range(1, 10):
+        assert ctl.step(k * DT, q[7:], imu(q, v)).qp_status == RELAXED
+        failures.append(ctl.solver.hard_failures)
+    assert failures == [1, 1, 1, 2, 2, 2, 2, 3, 3]  # 3 cycles skipped, then a retry
+
+
 def test_relaxation_off_fails_the_cycle(robot):
     ctl = build_controller(config(constraints=KNEES, qp={"relax": False}), robot)
     q, v = standing_q(robot), np.zeros(robot.nv)

@@ -28,8 +28,11 @@ class RelaxingSolver(QpSolver):
        priority, never the dynamics, contacts, friction cones or torque limits. Its solution
        is returned with the rows' violations (``QpSolution.relaxation``, status "relaxed").
        While the relaxation is needed, the next cycles start with it (a failing hard attempt
-       costs its whole iteration cap); after ``settle_cycles`` cycles in a row with nothing
-       relaxed, the hard QP is tried again.
+       costs its whole iteration cap); the hard QP is tried again after ``settle_cycles``
+       cycles, relaxed or not: a cascade on a feasible problem reports slacks of the order of
+       its task weight times the rows' multipliers (0.5-2 % of a CoM row's 1 m/s^2 against a
+       reaching hand), so waiting for a cycle with nothing relaxed kept a run relaxed to its
+       end after one hard attempt out of iterations (com_polygon_moving_004: 655 cycles).
 
     Budget (:class:`~controller_pkg.qp.solve_budget.SolveBudget`): the cycle's solves share
     one budget; the hard attempt may spend ``hard_share`` of it (``COLD_HARD_SHARE`` when
@@ -103,7 +106,8 @@ class RelaxingSolver(QpSolver):
         if self.budget is not None:
             self.budget.start()
         status = "hard QP skipped: relaxing"
-        if self._relaxing == 0 or self.relaxation is None:
+        hard_tried = self._relaxing == 0 or self.relaxation is None
+        if hard_tried:
             p = problem
             shape = (p.H.shape[0], p.A.shape[0], p.C.shape[0])
             # cold (first cycle, reset, new shapes), the hard QP needs its initialisation and
@@ -141,7 +145,7 @@ class RelaxingSolver(QpSolver):
         self._after_relaxation = bool(np.any(relaxed.relaxation > RELAXED_ROW))
         if self._after_relaxation:
             self.relaxed_cycles += 1
-            self._relaxing = self.settle_cycles
+            self._relaxing = self.settle_cycles if hard_tried else self._relaxing - 1
             text = RELAXED
         else:
             self._relaxing = max(0, self._relaxing - 1)
