@@ -15,3 +15,8 @@ qp_controller:
     # Every joint stays inside its URDF limits (the default joint_limits constraint: margin
     # 0.02 rad, adaptive gains h_d 0.1 rad; `joint_limits: {enabled: false}` removes it) and the
     # CoM inside the feet's support polygon (balance).
+    # Adaptive gains' activation rule, per formulation: `activation: auto` (the default) is the
+    # geometry's own rule: the paper's activation at the margin for CoM polygons (balance,
+    # com_polygon: the CoM sways and a support edge has no room past it), the binding entry
+    # (a continuous onset) for every other geometry; `margin` or `binding` names one for a
+    # constraint, e.g. formulation: {type: adaptive_gains, h_d: 0.04, activation: margin}.

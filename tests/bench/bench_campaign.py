@@ -7,10 +7,11 @@ issue's targets for adaptive gains, with the wall time and the machine's load.
 
     source ros_ws/env.sh
     python tests/bench/bench_campaign.py [--n 30] [--seed 0] [--duration 4] [--out DIR]
-        [--activation binding]
+        [--activation auto|margin|binding]
 
-``--activation binding`` runs every adaptive-gains row with the binding entry instead of the
-paper's activation at the margin (the default).
+``--activation margin`` (or ``binding``) gives every drawn adaptive-gains row that rule
+instead of the default, ``auto`` (each geometry's own: the paper's margin for CoM polygons,
+the binding entry for the rest); the default balance and joint-limit rows keep ``auto``.
 """
 
 import argparse
@@ -28,9 +29,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--duration", type=float, default=4.0)
     parser.add_argument("--out", type=Path, default=None)
-    parser.add_argument("--activation", choices=("margin", "binding"), default=None,
-                        help="adaptive gains' activation rule in every scenario (default: "
-                             "as drawn, the paper's margin rule)")
+    parser.add_argument("--activation", choices=("auto", "margin", "binding"), default=None,
+                        help="adaptive gains' activation rule of every drawn row (default: "
+                             "as drawn, auto: the geometry's rule)")
     args = parser.parse_args()
     load = os.getloadavg()[0]
     campaign = run_campaign(args.n, args.seed, args.duration,

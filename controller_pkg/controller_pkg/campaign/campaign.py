@@ -72,8 +72,9 @@ def run_campaign(n: int, seed: int, duration: float = 4.0,
         classes: the scenario classes (default all).
         progress: called with a line after each run.
         activation: the adaptive-gains activation rule of every adaptive_gains formulation in
-            the scenarios ("margin", the paper's and the default, or "binding"; see
-            :class:`~controller_pkg.formulations.adaptive_gains.AdaptiveGains`); None: as drawn.
+            the scenarios ("auto", the geometry's and the default, "margin", the paper's, or
+            "binding"; see :class:`~controller_pkg.formulations.adaptive_gains.AdaptiveGains`);
+            None: as drawn (auto).
 
     Raises:
         ConfigurationError: bad arguments or a scenario that does not build.

@@ -39,11 +39,11 @@ def main(argv: list[str] | None = None) -> int:
                         help="scenario classes to draw from (default all)")
     parser.add_argument("--out", type=Path, default=None,
                         help="folder for scores.json, claims.md and the scenarios")
-    parser.add_argument("--activation", choices=("margin", "binding"), default=None,
-                        help="activation rule of every adaptive-gains row (default: as drawn, "
-                             "the paper's margin rule; binding: the binding entry, see "
-                             "formulations/adaptive_gains.py; the scenarios written to --out "
-                             "are as drawn)")
+    parser.add_argument("--activation", choices=("auto", "margin", "binding"), default=None,
+                        help="activation rule of every drawn adaptive-gains row (default: as "
+                             "drawn, auto: the geometry's rule; margin: the paper's; binding: "
+                             "the binding entry, see formulations/adaptive_gains.py; the "
+                             "scenarios written to --out are as drawn)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     args = parser.parse_args(argv)
     try:

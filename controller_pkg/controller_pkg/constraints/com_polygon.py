@@ -54,6 +54,10 @@ class ComPolygon(ConstraintGeometry):
 
     kind = ConstraintKind.POSITION
     geometry_name = "com_polygon"
+    # the paper's activation: a reaching robot's CoM sways 2-3 mm at about 3 Hz about where
+    # the QP holds it, and a binding row rests 0.1-0.9 mm inside the edge, which the sway
+    # then crosses by up to 3.3 mm; eq. 27's slow pole rests it 1.4-2.5 mm inside
+    activation = "margin"
 
     def __init__(self, name: str, robot: RobotModel, vertices, margin: float = 0.0):
         try:

@@ -79,6 +79,13 @@ class ConstraintGeometry(ABC):
     Subclasses set ``kind`` and ``geometry_name`` and implement :meth:`evaluate`. They validate
     their arguments in the constructor (raise ``ConstraintDefinitionError`` naming the field).
 
+    ``activation`` is the adaptive-gains activation rule that suits the geometry (what
+    ``activation: auto`` gives it, :class:`~controller_pkg.formulations.AdaptiveGains`):
+    ``"binding"`` (the binding entry: a continuous onset, the row then rests on its bound) for
+    rows whose state the robot holds still once stopped, which are all but the CoM's;
+    ``"margin"`` (the paper's) where the state sways about where the QP holds it and there is
+    no room past the bound (:class:`~controller_pkg.constraints.ComPolygon`).
+
     Args:
         name: name of the constraint (unique in a controller).
         bound: the bound of each row, possibly time-varying.
@@ -86,6 +93,7 @@ class ConstraintGeometry(ABC):
 
     kind: ConstraintKind = ConstraintKind.POSITION
     geometry_name: str = ""
+    activation: str = "binding"
 
     def __init__(self, name: str, bound: Bound):
         self.name = name

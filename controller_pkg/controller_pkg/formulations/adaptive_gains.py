@@ -4,7 +4,11 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from controller_pkg.constraints.constraint import ConstraintKind, ConstraintRows
+from controller_pkg.constraints.constraint import (
+    ConstraintGeometry,
+    ConstraintKind,
+    ConstraintRows,
+)
 from controller_pkg.constraints.validation import check_keys, get_float
 from controller_pkg.errors import ConstraintDefinitionError
 from controller_pkg.formulations.formulation import (
@@ -140,15 +144,16 @@ def entry_gains(v: np.ndarray, h_d: float, rate_min: float, rate_max: float = np
     return r * r, 2.0 * r
 
 
-#: The activation rules (class docstring): binding entry, or the paper's margin alone.
-ACTIVATIONS = ("binding", "margin")
+#: The activation rules (class docstring): the geometry's own, the binding entry, or the
+#: paper's margin alone.
+ACTIVATIONS = ("auto", "binding", "margin")
 
 
-def _binding_entry(activation, where: str) -> bool:
+def _checked_activation(activation, where: str) -> str:
     if activation not in ACTIVATIONS:
         raise ConstraintDefinitionError(f"{where}.activation",
                                         f"must be one of {ACTIVATIONS}, got {activation!r}")
-    return activation == "binding"
+    return activation
 
 
 def bound_events(bound: np.ndarray, rate: np.ndarray, last_bound: np.ndarray,
@@ -174,16 +179,17 @@ def _kept(values: np.ndarray) -> np.ndarray:
 class AdaptiveGains(Formulation):
     r"""The paper's formulation: a 2nd-order ODI with gains adapted at activation.
 
-    A POSITION row activates when ``h <= h_d``, or (``activation: binding``, opt-in)
-    above the margin where its bound starts binding (below); its gains (Kp, Kv) are computed
-    then, by :func:`activation_gains` (eq. 27) or :func:`entry_gains`, and kept while the row
-    stays active. While active, the
+    A POSITION row activates when ``h <= h_d`` (the paper's rule, ``activation: margin``),
+    or (``activation: binding``) above the margin where its bound starts binding (below);
+    ``activation: auto`` takes the rule its geometry declares (below, "The rule per
+    geometry"); its gains (Kp, Kv) are computed then, by :func:`activation_gains` (eq. 27)
+    or :func:`entry_gains`, and kept while the row stays active. While active, the
     nonlinear gains of eqs. 28-29 apply (depth clipped at 0 above the margin):
 
     .. math:: J \dot v \geq -K_v [1 + \varphi_v (h_d - h)]\, \dot h
         - K_p [1 + \varphi_p (h_d - h)]\, h - \text{drift}
 
-    **Binding entry (a continuous onset; opt-in).** Eq. 27 puts the activation state on
+    **Binding entry (a continuous onset).** Eq. 27 puts the activation state on
     the fast eigenvector (:math:`\lambda_2 = \dot h_0 / h_0`), so the ODI asks at once the ODE
     solution's acceleration there, :math:`\lambda_2^2 h_0 = \dot h_0^2 / h_0`. A free motion
     that would cross the bound has :math:`\ddot h < \dot h^2 / h` all along (its ratio
@@ -244,23 +250,35 @@ class AdaptiveGains(Formulation):
     hysteresis: a hand hovering at the margin does not toggle the row), and an entered row's
     stiffness at rest is the double pole's, :math:`r^2` and 2 r, where eq. 27 latches
     :math:`\rho r^2` and :math:`2 r / (1 + s)` for the same approach (3.5 and 1.55 times at
-    xi 1.2). Why it is still opt-in (``activation: margin``, the paper's rule, the default):
-    rows now converge onto their bound, and a bound that then moves into them, or a robot
-    that sways, crosses it. On the seed-0 campaign (30 x 4 s, ``--activation binding``: every
-    drawn adaptive row; balance keeps the default), with the bound-event latch below, the
-    binding entry meets the chattering targets (HF adaptive / damper 0.077, against 0.155
-    with the paper's rule; / eq. 21 0.064, / Del Prete 0.041) with 0 falls and 0 unhandled QP
-    failures, but the CoM polygons fail the 2 mm violation target (shrinking 3.3 mm, sliding
-    2.0 mm; 0.22 and 0.51 with the paper's rule): the reaching robot's CoM sways 2-3 mm about
+    xi 1.2).
+
+    **The rule per geometry (``activation: auto``, the controller configuration's
+    default).** Binding rows converge onto their bound, and a bound that then moves into
+    them, or a state that sways about where the QP holds it, crosses it. Each geometry
+    therefore declares the rule that suits it (``ConstraintGeometry.activation``, given by
+    :meth:`suit` when the constraint is built): the CoM polygons (``com_polygon`` and the
+    default ``balance``) keep the paper's margin, every other geometry (joints, distances,
+    boxes, fields of view) takes the binding entry, whose state the robot holds still once
+    stopped. Why, measured before the default joint-limit rows and base task: on the seed-0
+    campaign (30 x 4 s, ``--activation binding``: every drawn adaptive row; balance kept
+    the margin), with the bound-event latch below, the binding entry met the chattering
+    targets (HF adaptive / damper 0.077, against 0.155 with the paper's rule; / eq. 21
+    0.064, / Del Prete 0.041) with 0 falls and 0 unhandled QP failures, but the CoM
+    polygons failed the 2 mm violation target (shrinking 3.3 mm, sliding 2.0 mm; 0.22 and
+    0.51 with the paper's rule): the reaching robot's CoM sways 2-3 mm about
     where the QP holds it, at about 3 Hz, with either rule (true h over the 0.6 s before the
     ramps spans 0.3-12 mm), and after the ramps' start the rows' mean h is 0.1-0.9 mm with
     the binding entry's double pole, 1.4-2.5 mm with eq. 27's slow pole, so the sway crosses
     the edge by up to 3.3 mm against 1.1. Joints resting on a bound ramped at 0.16-0.27 rad/s
     lag 0.45-2.6 mrad (0 with the paper's rule), all of it the loop's latency (0 mrad beyond
     it, :mod:`controller_pkg.campaign.run_score`); the paper's rule passes there because its
-    rows have not yet reached their bound when the ramp starts. G1 and Talos reach their
-    bounds (``tests/robots``); ``hand_into_torso`` is the paper's rule's run: the hand slows
-    below the entry speed.
+    rows have not yet reached their bound when the ramp starts. Binding on every row but
+    the CoM polygons' met every target of the campaign (HF 0.077 / 0.060 / 0.034, largest
+    violation 1.34 mm / 2.6 mrad) but the joints' raw moving-bound lag, 2.6 mrad, all of it
+    the loop's latency. G1 and Talos reach their bounds (``tests/robots``);
+    ``hand_into_torso`` is the same run with either rule: the hand slows below the entry
+    speed. The class's own default is the paper's rule (``AdaptiveGains(h_d)`` is eqs.
+    22-30); a configuration's (:meth:`from_config`) is ``auto``.
 
     **Moving bounds.** Every position geometry's rows carry the bound's motion: with
     h = s (x - b(t)), hd = s (J v - b-dot) and the drift -s b-ddot (0 along a ramp, whose kinks
@@ -356,7 +374,9 @@ class AdaptiveGains(Formulation):
         a_max: deceleration budget of every row in [unit/s^2], > 0, an override of the
             robot's figure that may only lower it (inf: the robot's figure alone).
         activation: ``"margin"`` (default: the paper's h <= h_d, with the budget's early
-            activation) or ``"binding"`` (the binding entry first; opt-in, see its price).
+            activation), ``"binding"`` (the binding entry first) or ``"auto"`` (the rule
+            of the geometry given to :meth:`suit`; the generic geometry's, binding, until
+            then).
     """
 
     formulation_name = "adaptive_gains"
@@ -377,7 +397,10 @@ class AdaptiveGains(Formulation):
             if not ok:
                 raise ConstraintDefinitionError(f"adaptive_gains.{field}", f"must be {rng}, "
                                                 f"got {value}")
-        self.binding_entry = _binding_entry(activation, "adaptive_gains")
+        self.activation = _checked_activation(activation, "adaptive_gains")
+        # auto: the generic geometry's rule until suit() gives this constraint's
+        self.binding_entry = (ConstraintGeometry.activation if activation == "auto"
+                              else activation) == "binding"
         phi_p = 0.5 / h_d if phi_p is None else phi_p
         phi_v = 0.5 / h_d if phi_v is None else phi_v
         for field, value in (("phi_p", phi_p), ("phi_v", phi_v)):
@@ -391,12 +414,15 @@ class AdaptiveGains(Formulation):
 
     @classmethod
     def from_config(cls, cfg: Mapping, name: str = "adaptive_gains") -> "AdaptiveGains":
-        """Build from ``{h_d, xi?, phi_p?, phi_v?, gamma?, rate_min?, a_max?, activation?}``."""
+        """Build from ``{h_d, xi?, phi_p?, phi_v?, gamma?, rate_min?, a_max?, activation?}``.
+
+        ``activation`` defaults to ``auto`` here (the geometry's rule), where the class's
+        own default is the paper's ``margin``.
+        """
         check_keys(cfg, ("h_d", "xi", "phi_p", "phi_v", "gamma", "rate_min", "a_max",
                          "activation"), name)
         h_d = get_float(cfg, "h_d", name, low=0.0, low_open=True)
-        activation = cfg.get("activation", "margin")
-        _binding_entry(activation, name)  # named after the config's section
+        activation = _checked_activation(cfg.get("activation", "auto"), name)
         return cls(
             h_d,
             xi=get_float(cfg, "xi", name, 1.2, low=1.0),
@@ -411,6 +437,12 @@ class AdaptiveGains(Formulation):
     def reset(self) -> None:
         """Deactivate every row (gains are recomputed at the next activation)."""
         self._resize(0)
+
+    def suit(self, geometry: ConstraintGeometry) -> None:
+        """``activation: auto`` takes the rule ``geometry`` declares (its ``activation``)."""
+        if self.activation == "auto":
+            rule = _checked_activation(geometry.activation, f"{geometry.name} (geometry)")
+            self.binding_entry = rule == "binding"
 
     def _resize(self, m: int) -> None:
         self._active = np.zeros(m, dtype=bool)

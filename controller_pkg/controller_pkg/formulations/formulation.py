@@ -51,6 +51,14 @@ class Formulation(ABC):
         """Forget any state (activation gains, switching mode): called after a hold/restart."""
         return None  # stateless formulations have nothing to forget
 
+    def suit(self, geometry) -> None:
+        """Take what ``geometry``, the one this formulation enforces, declares it needs.
+
+        Called once, when the constraint is built (adaptive gains' ``activation: auto`` takes
+        the geometry's rule); most formulations need nothing.
+        """
+        del geometry
+
 
 def velocity_rows(c: ConstraintRows, gamma: float) -> FormulationRows:
     r"""Rows of a VELOCITY-kind geometry (eq. 23), always active.
