@@ -114,15 +114,13 @@ def test_adaptive_gains_chatter_less_than_every_baseline(campaign):
         assert r <= target
 
 
-@pytest.mark.xfail(strict=True, reason="0.178 on this short campaign since the default "
-                   "joint-limit rows (0.098 before): adaptive's HF figures are unchanged, the "
-                   "damper's fell where a posture target lies beyond a joint limit "
-                   "(collision_posture_000: 0.535 -> 0.222, its shoulder roll no longer "
-                   "clipped by the command guard every cycle; com_polygon_shrinking_003)")
 def test_adaptive_gains_chatter_10x_less_than_the_damper(campaign):
     # 0.15 on this short campaign with the iteration caps alone (then a strict xfail); 0.098
-    # with the QP solve budget (qp.time_budget), which changes the baselines' relaxed cycles
-    # (see bench_campaign for 30 x 4 s)
+    # with the QP solve budget (qp.time_budget), which changes the baselines' relaxed cycles;
+    # 0.178 with the default joint-limit rows under the paper's rule (the damper's figure fell
+    # where a posture target beyond a joint limit was no longer clipped by the guard; a strict
+    # xfail); 0.095 with the activation rule per geometry (activation: auto, the binding entry
+    # on every row but the CoM polygons'; see bench_campaign for 30 x 4 s)
     assert ratio_median(campaign.scores, "velocity_damper", "hf_chattering") <= 0.1
 
 

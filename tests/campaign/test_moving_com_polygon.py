@@ -24,11 +24,17 @@ def moving_polygons():
 
 
 #: Since the default joint-limit rows and base orientation task: up, more upright (tilt 0.082
-#: and 0.071 rad against 0.163 and 0.135), violation 1.8 and 0.2 mm, but the CoM rows are
-#: relaxed from 0.73 s on (655 and 651 cycles, up to 1.07 m/s^2): the latch is no longer
-#: within what the robot can give on these states (either default alone does it).
-RELAXED = pytest.mark.xfail(strict=True, reason="relaxed CoM rows since the default joint "
-                            "limits and base orientation (see RELAXED)")
+#: and 0.071 rad against 0.163 and 0.135), violation 1.1 and 0.3 mm, but relaxed cycles: 655
+#: and 651 (from 0.73 s on) with either default alone, 43 and 189 since the mends below. No
+#: rows were incompatible: the hard QP was feasible at every relaxed cycle (a cold ProxQP
+#: solves it in 7-30 iterations). A warm-started hard attempt ran out of its budget's
+#: iterations (11 outer, after the stance legs' joint-limit rows, with a zero deceleration
+#: figure, toggled in and out of the QP: mended, acceleration_capacity), and the cascade then
+#: reported 0.5-2 % slacks every cycle (its task weight times the CoM row's multiplier), so
+#: the hard QP was never tried again (mended: retried every settle_cycles). What is left: the
+#: retries start from the hard solver's stale iterate, capped at 4 outer iterations.
+RELAXED = pytest.mark.xfail(strict=True, reason="hard QP retries out of iterations from a "
+                            "stale warm start (see RELAXED)")
 NAMES = ["com_polygon_moving_004", "com_polygon_moving_013", "com_polygon_moving_022"]
 
 
@@ -49,7 +55,8 @@ def test_adaptive_gains_stay_up_on_a_moving_com_polygon(name):
     assert not s.fell
     assert s.qp_failures == 0  # none left unhandled (relaxed cycles are reported: below)
     # the issue's target; measured 1.4, 1.2 and 1.2 mm from the ground truth (2.5 mm with
-    # half the ZMP's room instead of 80 %); 1.8, 0.2 and 1.2 mm with the default rows
+    # half the ZMP's room instead of 80 %); 1.8, 0.2 and 1.2 mm with the default rows; 1.1,
+    # 0.3 and 0.9 mm with the rule per geometry
     assert s.violation_m is not None and s.violation_m <= 2e-3
 
 

@@ -167,14 +167,16 @@ def test_a_fast_joint_limit_approach_with_a_budget_does_not_chatter(tmp_path_fac
 
     With the paper's rule the row activates at h_d = 0.1 rad and asks hd0^2 / h_d = 33 rad/s^2
     at once: the joint is stopped hard (behind its soft position servo), and the stiff gains
-    stay latched at the bound. With a_max = 15 rad/s^2 it activates earlier, where hd^2 / h
-    reaches a_max, with softer gains. Measured (lockstep): high-frequency RMS hdd
+    stay latched at the bound. With a_max = 15 rad/s^2 (and the joints' default rule, the
+    binding entry) it activates earlier, where hd^2 / h reaches a_max, with softer gains.
+    Measured (lockstep, paper's rule -> budget with the margin rule): high-frequency RMS hdd
     2.07 -> 0.14 rad/s^2 on the elbows (x0.07; viability 1.86, damper 8.45), violation 0.01
     mrad -> 0 (h >= 0.09 mrad).
     """
     raw = yaml.safe_load(open(f"{SCENARIOS}/joint_limit_fast_approach.yaml"))
     budget = run(tmp_path_factory, "joint_limit_fast_approach", "adaptive_gains")
     del raw["formulations"]["adaptive_gains"]["a_max"]
+    raw["formulations"]["adaptive_gains"]["activation"] = "margin"  # the paper's rule alone
     out = tmp_path_factory.mktemp("joint_limit_fast_approach_paper")
     run_in_process(parse_scenario(raw, "adaptive_gains"), out)
     paper = analyze_run(out)

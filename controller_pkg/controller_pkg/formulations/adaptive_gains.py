@@ -275,7 +275,11 @@ class AdaptiveGains(Formulation):
     rows have not yet reached their bound when the ramp starts. Binding on every row but
     the CoM polygons' met every target of the campaign (HF 0.077 / 0.060 / 0.034, largest
     violation 1.34 mm / 2.6 mrad) but the joints' raw moving-bound lag, 2.6 mrad, all of it
-    the loop's latency. G1 and Talos reach their bounds (``tests/robots``);
+    the loop's latency. With the default joint-limit rows and base task (seed 0, README
+    "Activation rules"), the paper's rule everywhere gave HF 0.178 / 0.142 / 0.059 and 2
+    falls, the rule per geometry (``auto``) 0.110 / 0.129 / 0.044, 1 fall (a frame target
+    beyond a shoulder limit, every formulation falls), largest violation 1.12 mm / 2.58
+    mrad. G1 and Talos reach their bounds (``tests/robots``);
     ``hand_into_torso`` is the same run with either rule: the hand slows below the entry
     speed. The class's own default is the paper's rule (``AdaptiveGains(h_d)`` is eqs.
     22-30); a configuration's (:meth:`from_config`) is ``auto``.
