@@ -115,8 +115,9 @@ class StepResult:
         resynchronised: whether the reference was reset to the estimated state this step.
         outliers: joints whose encoder sample the gate replaced by its prediction, (n,) bool.
         guard: the command guard's activations this step (see ``safety.GUARD_KINDS``).
-        relaxation: per row of the QP's inequalities, by how much it was relaxed, shape
-            (n_in,); None when the hard QP was solved (see ``qp.RelaxingSolver``).
+        relaxation: per row of the QP's inequalities (its row form, ``QpProblem.row_form``),
+            by how much it was relaxed, shape (n_in,); None when the hard QP was solved (see
+            ``qp.RelaxingSolver``).
         relaxed_rows: names of the rows relaxed this step ("<constraint>/<row>", "torque").
     """
 
@@ -211,9 +212,10 @@ class Controller:
                  gate: JointMeasurementGate | None = None):
         self.robot, self.estimator, self.builder = robot, estimator, builder
         self.solver = solver or RelaxingSolver()
-        # the constraints' rows are the last blocks of C, in the builder's order
-        n_blocks = len(builder.layout.in_blocks)
-        blocks = builder.layout.in_blocks[n_blocks - len(builder.constraints):]
+        # the constraints' rows are the last blocks of the row form's C (what a relaxation
+        # reports), in the builder's order
+        rows = builder.layout.row_layout
+        blocks = rows.in_blocks[len(rows.in_blocks) - len(builder.constraints):]
         self._constraint_slices = tuple(slice(start, stop) for _, start, stop in blocks)
         self.dt = builder.dt
         self.kin = KinematicsState(robot.q_reference.copy(), np.zeros(robot.nv),

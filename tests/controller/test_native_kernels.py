@@ -55,15 +55,15 @@ def test_qp_arrays_are_the_rows_of_the_models_terms():
 
     At a moving state (so that every term is non-zero), tau eliminated: the floating base's
     rows of (1) as the equality, tau's map and bounds, the contacts' rows, the friction rows,
-    the constraints' Jacobians and lower bounds; the cost against H0 + Q^T Q + the joint
-    tasks' diagonal.
+    the constraints' Jacobians and lower bounds (row form) and their fold; the cost against
+    H0 + Q^T Q + the joint tasks' diagonal.
     """
     from controller_pkg.constraints import JointPositionBounds
     from controller_pkg.contacts import FootContact
     from controller_pkg.formulations import AdaptiveGains
     from controller_pkg.kinematics import make_kinematics, update_dynamics
     from controller_pkg.qp import ConstraintPair, QpBuilder
-    from controller_pkg.qp.qp_builder import QP_INFINITY
+    from controller_pkg.qp.qp_builder import FOLDED_BLOCK, QP_INFINITY
     from controller_pkg.robot_model import RobotModel
     from controller_pkg.tasks import FramePositionTask, PostureTask
 
@@ -106,9 +106,21 @@ def test_qp_arrays_are_the_rows_of_the_models_terms():
         np.testing.assert_array_equal(p.l[fr], 0.0)
         f0 += c.n_forces
     (geometry_rows, formulation_rows), = p.constraint_rows
-    lim = lay.rows("limits")
-    np.testing.assert_array_equal(p.C[lim, :nv], geometry_rows.J)
-    np.testing.assert_array_equal(p.l[lim], np.maximum(formulation_rows.lower, -QP_INFINITY))
+    lower = np.maximum(formulation_rows.lower, -QP_INFINITY)
+    rows = p.row_form()  # the joint bounds row by row, as the geometry gave them
+    lim = rows.layout.rows("limits")
+    np.testing.assert_array_equal(rows.C[lim, :nv], geometry_rows.J)
+    np.testing.assert_array_equal(rows.l[lim], lower)
+    assert np.all(rows.u[lim] == QP_INFINITY)
+    # folded (qp/column_fold.py): one row +e_j a joint, between its lower row's bound and
+    # minus its upper row's (s = -1)
+    n = robot.n_joints
+    folded = lay.rows(FOLDED_BLOCK)
+    np.testing.assert_array_equal(p.C[folded, :nv], geometry_rows.J[:n])
+    np.testing.assert_array_equal(p.l[folded], lower[:n])
+    np.testing.assert_array_equal(p.u[folded], -lower[n:])
+    assert np.isfinite(lower[:n]).any() and (lower[:n] > -QP_INFINITY).any()
+    assert (lower[n:] > -QP_INFINITY).any() and (lower[n:] == -QP_INFINITY).any()
     assert formulation_rows.active.any() and not formulation_rows.active.all()
     posture, hand = (t.terms(robot, kin) for t in tasks)
     Q = np.sqrt(hand.weight)[:, None] * hand.J

@@ -194,7 +194,7 @@ def test_priorities_default_by_geometry_and_follow_the_params(robot):
                                                         [0, 0.05]],
                     "formulation": {"type": "adaptive_gains", "h_d": 0.03}}}
     ctl = build_controller(config(constraints=cons), robot)
-    lay = ctl.builder.layout
+    lay = ctl.builder.layout.row_layout  # per constraint (the joint bounds are folded in C)
     levels = dict(zip((b[0] for b in lay.in_blocks), lay.in_priorities, strict=True))
     assert levels["elbow"] == 1 and levels["box"] == 4 and levels["box_first"] == 1
     # balance (the feet) above a user's CoM polygon, both above the arms' constraints

@@ -3,6 +3,7 @@
 import enum
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -73,11 +74,30 @@ class ConstraintRows:
                               self.bound, self.bound_rate, self.row_names, a_max, self.sign)
 
 
+class ColumnSelection(NamedTuple):
+    r"""Rows whose Jacobian selects one entry of vdot each, always the same.
+
+    .. math:: J_i \dot v = c_i\, \dot v_{j_i}
+
+    The QP builder folds such rows into one two-sided row per entry (the bounds' max and min),
+    half the rows for the solver (:class:`~controller_pkg.qp.column_fold.ColumnFold`).
+
+    Attributes:
+        columns: the entry j_i of vdot each row selects, shape (m,).
+        coefficients: c_i, nonzero, shape (m,).
+    """
+
+    columns: np.ndarray
+    coefficients: np.ndarray
+
+
 class ConstraintGeometry(ABC):
     """A constraint's geometry: h, J_h, drift J_h-dot v and a (time-varying) bound.
 
     Subclasses set ``kind`` and ``geometry_name`` and implement :meth:`evaluate`. They validate
     their arguments in the constructor (raise ``ConstraintDefinitionError`` naming the field).
+    A geometry whose every row is a constant multiple of one entry of vdot (joint bounds) says
+    so in ``column_selection`` (its ``evaluate`` then returns that J, always).
 
     ``activation`` is the adaptive-gains activation rule that suits the geometry (what
     ``activation: auto`` gives it, :class:`~controller_pkg.formulations.AdaptiveGains`):
@@ -94,6 +114,8 @@ class ConstraintGeometry(ABC):
     kind: ConstraintKind = ConstraintKind.POSITION
     geometry_name: str = ""
     activation: str = "binding"
+    #: which entry of vdot each row selects; None: rows of general Jacobians
+    column_selection: ColumnSelection | None = None
 
     def __init__(self, name: str, bound: Bound):
         self.name = name

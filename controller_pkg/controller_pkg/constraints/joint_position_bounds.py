@@ -7,6 +7,7 @@ import numpy as np
 from controller_pkg.constraints.acceleration_capacity import AccelerationCapacity
 from controller_pkg.constraints.bound import Bound
 from controller_pkg.constraints.constraint import (
+    ColumnSelection,
     ConstraintGeometry,
     ConstraintKind,
     ConstraintRows,
@@ -84,6 +85,7 @@ class JointPositionBounds(ConstraintGeometry):
         J[np.arange(2 * n), self._iv] = self._sign
         J.flags.writeable = False
         self._J = J
+        self.column_selection = ColumnSelection(self._iv.copy(), self._sign.copy())
         self._drift = np.zeros(2 * n)
         self._drift.flags.writeable = False
         self._names = tuple(f"{j}:lower" for j in joints) + tuple(f"{j}:upper" for j in joints)

@@ -6,6 +6,7 @@ import numpy as np
 
 from controller_pkg.constraints.bound import Bound
 from controller_pkg.constraints.constraint import (
+    ColumnSelection,
     ConstraintGeometry,
     ConstraintKind,
     ConstraintRows,
@@ -68,6 +69,7 @@ class JointVelocityBounds(ConstraintGeometry):
         J[np.arange(2 * n), self._iv] = self._sign
         J.flags.writeable = False
         self._J = J
+        self.column_selection = ColumnSelection(self._iv.copy(), self._sign.copy())
         self._nan = np.full(2 * n, np.nan)
         self._nan.flags.writeable = False
         self._names = tuple(f"{j}:lower" for j in joints) + tuple(f"{j}:upper" for j in joints)

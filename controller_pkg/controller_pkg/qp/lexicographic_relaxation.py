@@ -91,8 +91,8 @@ class Relaxed:
 
     Attributes:
         x: the solution of the last QP, shape (n,).
-        relaxation: by how much x violates each row of the hard problem's C, in the row's
-            units (0 where the row holds), shape (n_in,).
+        relaxation: by how much x violates each row of the hard problem's C (of its row form,
+            ``QpProblem.row_form``), in the row's units (0 where the row holds), shape (n_in,).
         levels: the priority levels that were solved.
         iterations: solver iterations over all the QPs.
     """
@@ -156,12 +156,16 @@ class LexicographicRelaxation:
         before every user constraint, and the cycle is counted in ``torque_relaxations``.
 
         Args:
-            problem: the hard QP (its rows' priorities are in its layout).
+            problem: the hard QP (its rows' priorities are in its layout); the relaxation
+                is of its row form (``QpProblem.row_form``), row by row.
             before_each: called before each solve with the solver, the QP's shape
                 (n, n_eq, n_in) and the number of solves still to come, this one included (a
                 time budget, :class:`~controller_pkg.qp.solve_budget.SolveBudget`); returns
                 False to stop (the status is then ``BUDGET_EXHAUSTED``).
         """
+        # per constraint row, with its priority: the folded rows unfolded (a relaxed cycle is
+        # rare; its QPs are larger than the hard one anyway)
+        problem = problem.row_form()
         self._prepare(problem)
         hard, soft_torque = self._priorities
         out = self._cascade(problem, hard, before_each)

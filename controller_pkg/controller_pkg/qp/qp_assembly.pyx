@@ -152,3 +152,47 @@ def write_constraint_rows(double[:, :] C, double[:] l, list evaluated,
                 C[i0 + i, j] = J[i, j]
             x = lower[i]
             l[i0 + i] = x if (x >= -infinity or x != x) else -infinity  # np.maximum
+
+
+def write_folded_bounds(double[:] l, double[:] u, double[:] selected_lower, list formulation_rows,
+                        const Py_ssize_t[:] targets, const double[:] coefficients,
+                        Py_ssize_t start, double infinity):
+    r"""The folded rows' bounds: per entry of x, the max of its lowers and the min of its uppers.
+
+    Row i of a folded constraint, :math:`c_i x_j \geq \text{lower}_i`, bounds x_j from below
+    by lower_i / c_i when c_i > 0, from above when c_i < 0 (see ``qp.column_fold``).
+
+    Args:
+        l, u: the bounds of C; rows ``start:`` (one per folded entry) written.
+        selected_lower: each folded row's lower bound (at least -infinity), shape (m,)
+            (written: the row form's l of those rows).
+        formulation_rows: the folded constraints' ``FormulationRows``, in the builder's order.
+        targets: the folded row (from ``start``) each of the m rows goes into.
+        coefficients: c_i of each of the m rows.
+        start: first folded row of C.
+        infinity: what stands for an infinite bound.
+    """
+    cdef Py_ssize_t i, j, r = 0
+    cdef const double[:] lower
+    cdef double x, c, b
+    for i in range(start, l.shape[0]):
+        l[i] = -infinity
+        u[i] = infinity
+    for frows in formulation_rows:
+        lower = frows.lower
+        for i in range(lower.shape[0]):
+            x = lower[i]
+            if not (x >= -infinity or x != x):
+                x = -infinity  # np.maximum, as write_constraint_rows
+            selected_lower[r] = x
+            j, c = start + targets[r], coefficients[r]
+            r += 1
+            if x != x:
+                l[j] = x  # a NaN row: the QP fails as the row form's would
+            elif x > -infinity:
+                b = x / c
+                if c > 0:
+                    if b > l[j]:
+                        l[j] = b
+                elif b < u[j]:
+                    u[j] = b

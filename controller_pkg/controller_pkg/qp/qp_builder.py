@@ -1,6 +1,7 @@
 """Assembly of the whole-body QP from tasks, contacts and constraints."""
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -8,20 +9,22 @@ from controller_pkg.constraints.acceleration_capacity import AccelerationCapacit
 from controller_pkg.contacts.contact import Contact
 from controller_pkg.errors import ConfigurationError
 from controller_pkg.kinematics import KinematicsState
+from controller_pkg.qp.column_fold import ColumnFold
 from controller_pkg.qp.constraint_pair import ConstraintPair
 from controller_pkg.qp.qp_assembly import (
     write_constraint_rows,
     write_contacts,
     write_cost_rows,
     write_dynamics,
+    write_folded_bounds,
     write_joint_costs,
 )
-from controller_pkg.qp.qp_problem import QpLayout, QpProblem
+from controller_pkg.qp.qp_problem import QP_INFINITY, QpLayout, QpProblem
 from controller_pkg.robot_model import RobotModel
 from controller_pkg.tasks.task import Task
 
-#: What stands for an infinite bound in C's rows (ProxSuite is given finite numbers).
-QP_INFINITY = 1e20
+#: Name of the block of C that holds the folded rows (see :mod:`~controller_pkg.qp.column_fold`).
+FOLDED_BLOCK = "folded_columns"
 #: Priority of the torque rows when the QP is relaxed: 0, never relaxed, like the friction
 #: cones (actuation limits are what the user constraints must stay compatible with).
 TORQUE_PRIORITY = 0
@@ -40,7 +43,10 @@ class QpBuilder:
     or :math:`x = [\dot v, f]` (``eliminate_torque=True``, the default: about half the solve
     time): the 6 floating-base rows of (1) are the equality and
     :math:`\tau = M_a \dot v + N_a - J_{f,a}^T f` (the actuated rows) is bounded through rows of C.
-    Both forms have the same optimum. The cost is
+    Both forms have the same optimum. The rows of the constraints whose geometry selects one
+    entry of vdot per row (``column_selection``: joint position and velocity bounds) are folded
+    into one two-sided row per entry, the last block of C (:mod:`~controller_pkg.qp.column_fold`;
+    ``QpProblem.row_form`` unfolds it). The cost is
 
     .. math:: \tfrac12 \sum_k \|J_k \dot v + \dot J_k v - u_k\|^2_{W_k}
         + \tfrac12 (w_{\dot v} \|\dot v\|^2 + w_\tau \|\tau\|^2 + w_f \|f\|^2)
@@ -113,9 +119,9 @@ class QpBuilder:
             ineq.append((p.name, row, row + p.geometry.n_rows))
             levels.append(p.level)
             row += p.geometry.n_rows
-        n_in = row
-        self.layout = QpLayout(nv, na, nf, not self.eliminate_torque, tuple(eq), tuple(ineq),
-                               tuple(levels))
+        self.layout = self._fold(QpLayout(nv, na, nf, not self.eliminate_torque, tuple(eq),
+                                          tuple(ineq), tuple(levels)))
+        n_in = self.layout.in_blocks[-1][2]
         self._H, self._g = np.zeros((n, n)), np.zeros(n)
         self._A, self._b = np.zeros((n_eq, n)), np.zeros(n_eq)
         self._C = np.zeros((n_in, n))
@@ -163,13 +169,64 @@ class QpBuilder:
         self._n_contact_blocks = len(self.contacts)
         for _, i0, i1 in self.layout.in_blocks[:self._n_contact_blocks]:
             self._l[i0:i1] = 0.0  # friction rows: F f >= 0
+        fold = self.layout.fold
+        folded = [p.geometry.column_selection is not None for p in self.constraints] \
+            if fold else [False] * len(self.constraints)
+        self._row_constraints = [i for i, f in enumerate(folded) if not f]
+        self._folded_constraints = [i for i, f in enumerate(folded) if f]
+        first = self._n_contact_blocks + 1
         self._constraint_starts = np.array(
-            [i0 for _, i0, _ in self.layout.in_blocks[self._n_contact_blocks + 1:]],
+            [i0 for _, i0, _ in self.layout.in_blocks[first:first + len(self._row_constraints)]],
             dtype=np.intp)
+        if fold:
+            columns, _, rows, targets, coefficients = fold.arrays
+            self._C[fold.start + np.arange(columns.size), columns] = 1.0
+            self._targets, self._coefficients = targets, coefficients
+            self._selected_lower = np.full(rows.size, -QP_INFINITY)
+        else:
+            self._selected_lower = None
         # views written every cycle, made once (a view costs about as much as a small write)
         ls = self._ls
         self._H_ls, self._H0_ls, self._g_ls, self._Q_t = self._H[ls, ls], self._H0[ls, ls], \
             self._g[ls], self._Q.T
+
+    def _fold(self, rows: QpLayout) -> QpLayout:
+        """The layout with the column-selecting constraints' rows folded (the row form's if none).
+
+        Raises:
+            ConfigurationError: a geometry's column selection that does not fit its rows.
+        """
+        n_fixed = len(rows.in_blocks) - len(self.constraints)
+        blocks, levels = list(rows.in_blocks[:n_fixed]), list(rows.in_priorities[:n_fixed])
+        kept = list(range(blocks[-1][2]))  # friction cones and torque rows stay first
+        folded, columns, coefficients, folded_levels = [], [], [], []
+        for p, (name, start, stop), level in zip(self.constraints, rows.in_blocks[n_fixed:],
+                                                 rows.in_priorities[n_fixed:], strict=True):
+            sel = p.geometry.column_selection
+            if sel is None:
+                blocks.append((name, len(kept), len(kept) + stop - start))
+                levels.append(level)
+                kept += range(start, stop)
+                continue
+            cols, coefs = np.asarray(sel.columns), np.asarray(sel.coefficients, dtype=float)
+            fits = cols.shape == (stop - start,) and coefs.shape == cols.shape and np.all(
+                (cols >= 0) & (cols < rows.nv) & np.isfinite(coefs) & (coefs != 0))
+            if not fits:
+                raise ConfigurationError(f"constraints.{name}", f"its column selection does not "
+                                         f"fit its {stop - start} rows of vdot ({rows.nv})")
+            folded += range(start, stop)
+            columns += [int(c) for c in cols]
+            coefficients += [float(c) for c in coefs]
+            folded_levels.append(level)
+        if not folded_levels:
+            return rows
+        entries = sorted(set(columns))
+        where = {c: k for k, c in enumerate(entries)}
+        blocks.append((FOLDED_BLOCK, len(kept), len(kept) + len(entries)))
+        levels.append(min(folded_levels))
+        fold = ColumnFold(len(kept), tuple(entries), tuple(kept), tuple(folded),
+                          tuple(where[c] for c in columns), tuple(coefficients), rows)
+        return replace(rows, in_blocks=tuple(blocks), in_priorities=tuple(levels), fold=fold)
 
     def reset(self, kin: KinematicsState) -> None:
         """Restart: tasks take their hold targets, formulations forget their state."""
@@ -223,5 +280,13 @@ class QpBuilder:
             if p.formulation.reads_achievable_deceleration:
                 rows = rows.with_a_max(p.geometry.achievable_deceleration(rows, capacity))
             evaluated.append((rows, p.formulation.rows(rows, self.dt)))
-        write_constraint_rows(C, l, evaluated, self._constraint_starts, QP_INFINITY)
-        return QpProblem(H, g, A, b, C, l, u, self._T, T0, lay, tuple(evaluated))
+        selected = self._selected_lower
+        if selected is None:
+            write_constraint_rows(C, l, evaluated, self._constraint_starts, QP_INFINITY)
+        else:
+            write_constraint_rows(C, l, [evaluated[i] for i in self._row_constraints],
+                                  self._constraint_starts, QP_INFINITY)
+            write_folded_bounds(l, u, selected, [evaluated[i][1] for i in
+                                                 self._folded_constraints],
+                                self._targets, self._coefficients, lay.fold.start, QP_INFINITY)
+        return QpProblem(H, g, A, b, C, l, u, self._T, T0, lay, tuple(evaluated), selected)

@@ -5,6 +5,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from controller_pkg.fast_init import fast_init
+from controller_pkg.qp.column_fold import ColumnFold
+
+#: What stands for an infinite bound in C's rows (ProxSuite is given finite numbers).
+QP_INFINITY = 1e20
 
 
 @dataclass(frozen=True)
@@ -21,7 +25,11 @@ class QpLayout:
         eq_blocks: (name, start, stop) of the row blocks of A, in order.
         in_blocks: (name, start, stop) of the row blocks of C, in order.
         in_priorities: priority of each block of ``in_blocks`` when the QP is relaxed: 0 for
-            rows never relaxed (friction cones), 1 most important.
+            rows never relaxed (friction cones), 1 most important (the folded rows' block:
+            the highest of its rows'; the relaxation works on the row form).
+        fold: when rows that select one entry of x were folded (the last block of C, named
+            ``FOLDED_BLOCK``), where they came from and the row form's layout; None: C is
+            the row form.
     """
 
     nv: int
@@ -31,6 +39,12 @@ class QpLayout:
     eq_blocks: tuple[tuple[str, int, int], ...]
     in_blocks: tuple[tuple[str, int, int], ...]
     in_priorities: tuple[int, ...] = ()
+    fold: ColumnFold | None = None
+
+    @property
+    def row_layout(self) -> "QpLayout":
+        """The layout of the row form (every constraint's rows in C): this one when unfolded."""
+        return self if self.fold is None else self.fold.row_layout
 
     def row_priorities(self) -> np.ndarray:
         """Priority of every row of C, shape (n_in,)."""
@@ -81,6 +95,8 @@ class QpProblem:
         layout: where things are.
         constraint_rows: per constraint of the controller, (ConstraintRows, FormulationRows)
             evaluated for this QP.
+        selected_lower: with ``layout.fold``, the lower bound of each folded row as the
+            builder wrote it in the row form, shape (m,); None otherwise.
     """
 
     H: np.ndarray
@@ -94,6 +110,7 @@ class QpProblem:
     torque_offset: np.ndarray
     layout: QpLayout
     constraint_rows: tuple = ()
+    selected_lower: np.ndarray | None = None
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -103,7 +120,21 @@ class QpProblem:
     def copy(self) -> "QpProblem":
         """A copy that owns its arrays."""
         arrays = ("H", "g", "A", "b", "C", "l", "u", "torque_map", "torque_offset")
+        if self.selected_lower is not None:
+            arrays += ("selected_lower",)
         return replace(self, **{k: getattr(self, k).copy() for k in arrays})
+
+    def row_form(self) -> "QpProblem":
+        """The same QP with every constraint's rows in C (``layout.row_layout``), unfolded.
+
+        Itself when nothing was folded; otherwise a new problem owning its C, l, u (the other
+        arrays are shared).
+        """
+        fold = self.layout.fold
+        if fold is None:
+            return self
+        C, l, u = fold.row_form(self.C, self.l, self.u, self.selected_lower, QP_INFINITY)
+        return replace(self, C=C, l=l, u=u, layout=fold.row_layout, selected_lower=None)
 
     def split(self, x: np.ndarray):
         """(vdot (nv,), tau (n_tau,), f (n_forces,)) of a solution x."""

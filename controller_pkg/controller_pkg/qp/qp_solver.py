@@ -20,7 +20,8 @@ class QpSolution:
         iterations: solver iterations.
         reinitialised: whether the solver was (re)initialised for this solve.
         relaxation: when the hard QP had no solution, by how much x violates each row of C
-            (row units, 0 where it holds), shape (n_in,); None when the hard QP was solved.
+            in the problem's row form (``QpProblem.row_form``: folded rows unfolded), in row
+            units (0 where it holds), shape (n_in,); None when the hard QP was solved.
     """
 
     x: np.ndarray
