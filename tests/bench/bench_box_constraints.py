@@ -22,17 +22,28 @@ problems of time / rows' time), each round's ratio of medians (their spread is t
 iterations (median, p99, max), unsolved QPs and the largest difference of the solution from
 the row form's (vdot, and all of x: the forces' internal part is set only by the 1e-6
 regularisation). The 1-min load is printed beside them.
+
+Then the whole controller step: the run's sensor inputs (and its timeline events, at their
+cycles) replayed into two controllers built from the scenario, one folding the joint bounds
+(the default) and one not (``QpBuilder(fold_columns=False)``: the row form, the code path
+before the fold), stepped alternately cycle by cycle, ``--rounds`` times: step median and p99
+[ms], the paired ratio folded / rows, each round's ratio of medians, and the largest difference
+of their commands q* (open loop: both see the same states).
 """
 
 import argparse
 import os
 import time
+from functools import partial
 
 import numpy as np
 
+from controller_pkg import config as controller_config
+from controller_pkg.analysis.run import robot_for
 from controller_pkg.campaign import lockstep_run
+from controller_pkg.errors import ControllerError
 from controller_pkg.qp.proxsuite_build import proxsuite  # the build QP_REPRODUCIBLE asks for
-from controller_pkg.qp.qp_builder import FOLDED_BLOCK, QP_INFINITY
+from controller_pkg.qp.qp_builder import FOLDED_BLOCK, QP_INFINITY, QpBuilder
 from controller_pkg.scenario import load_scenario
 
 FORMS = ("rows", "two-sided", "box", "no joint rows")
@@ -57,13 +68,21 @@ class KeepingSolver:
 
 
 def record(path: str):
-    """(the problems of a lockstep run of the scenario at ``path``, the run)."""
-    build, kept = lockstep_run.build_controller, []
+    """(the problems, the controller's inputs (t, joints, imu) per cycle, the run) of a
+    lockstep run of the scenario at ``path``."""
+    build, kept, inputs = lockstep_run.build_controller, [], []
 
     def keeping(*args, **kwargs):
         ctl = build(*args, **kwargs)
         ctl.solver = KeepingSolver(ctl.solver)
         kept.append(ctl.solver)
+        step = ctl.step
+
+        def recorded_step(t, joints, imu):
+            inputs.append((t, np.array(joints), tuple(np.array(a) for a in imu)))
+            return step(t, joints, imu)
+
+        ctl.step = recorded_step
         return ctl
 
     lockstep_run.build_controller = keeping
@@ -71,7 +90,50 @@ def record(path: str):
         run = lockstep_run.run_lockstep(load_scenario(path))
     finally:
         lockstep_run.build_controller = build
-    return kept[0].problems, run
+    return kept[0].problems, inputs, run
+
+
+def replay_controller(scenario, fold: bool):
+    """(controller, its timeline as [(t from the first cycle [s], action)]) of the scenario."""
+    build = controller_config.QpBuilder
+    controller_config.QpBuilder = partial(QpBuilder, fold_columns=fold)
+    try:
+        ctl = controller_config.build_controller(scenario.controller, robot_for(scenario))
+    finally:
+        controller_config.QpBuilder = build
+    tasks = {t.name: t for t in ctl.builder.tasks}
+    constraints = {p.name: p for p in ctl.builder.constraints}
+    events = [(e.t, lockstep_run._apply_event(e, tasks, constraints))
+              for e in sorted(scenario.timeline, key=lambda e: e.t)]
+    return ctl, events
+
+
+def replay_steps(scenario, inputs, rounds: int) -> dict:
+    """Step times [s] (rounds, cycles) and commands q* per variant ("folded", "rows")."""
+    out = {v: {"time": [], "q": []} for v in ("folded", "rows")}
+    t_first = inputs[0][0]
+    for r in range(rounds):
+        runs = {v: replay_controller(scenario, v == "folded") for v in out}
+        times = {v: [] for v in out}
+        for k, (t, joints, imu) in enumerate(inputs):
+            order = ("folded", "rows") if (k + r) % 2 == 0 else ("rows", "folded")
+            for v in order:
+                ctl, events = runs[v]
+                while events and round((t - t_first) * 1e9) >= round(events[0][0] * 1e9):
+                    due, apply = events.pop(0)
+                    apply(t_first + due)
+                t0 = time.perf_counter()
+                try:
+                    q = ctl.step(t, joints, imu).command.q
+                except ControllerError:
+                    q = np.full(len(joints), np.nan)
+                    ctl.hold()
+                times[v].append(time.perf_counter() - t0)
+                if r == 0:
+                    out[v]["q"].append(q.copy())
+        for v in out:
+            out[v]["time"].append(times[v])
+    return {v: {"time": np.asarray(o["time"]), "q": np.asarray(o["q"])} for v, o in out.items()}
 
 
 def forms(p) -> dict:
@@ -128,7 +190,7 @@ def main() -> None:
     parser.add_argument("--scenario", default="scenarios/iva_collision.yaml")
     parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
-    problems, run = record(args.scenario)
+    problems, inputs, run = record(args.scenario)
     p0 = problems[0]
     fold = p0.layout.fold
     if fold is None:
@@ -176,6 +238,19 @@ def main() -> None:
               f"{np.max(np.abs(x[:, :nv] - ref_x[:, :nv])):>12.1e}"
               f"{np.max(np.abs(x - ref_x)):>10.1e}")
     print(f"load {os.getloadavg()[0]:.2f} (1-min average; 2 cores shared)")
+    steps = replay_steps(run.scenario, inputs, args.rounds)
+    ref = steps["rows"]["time"][:, SKIP:]
+    print(f"controller step, the run's {len(inputs)} inputs replayed, alternately, "
+          f"{args.rounds} rounds")
+    print(f"{'variant':<15}{'med ms':>8}{'p99 ms':>8}{'paired':>8}  per-round ratios")
+    for v in ("rows", "folded"):
+        t = steps[v]["time"][:, SKIP:]
+        rounds = np.median(t, axis=1) / np.median(ref, axis=1)
+        print(f"{v:<15}{np.median(t) * 1e3:>8.3f}{np.percentile(t, 99) * 1e3:>8.3f}"
+              f"{np.median(t / ref):>8.3f}  {' '.join(f'{x:.3f}' for x in rounds)}")
+    dq = np.abs(steps["folded"]["q"] - steps["rows"]["q"])
+    print(f"max |q*_folded - q*_rows| {np.nanmax(dq):.1e} rad (open loop, same states); "
+          f"failed steps {int(np.isnan(dq).any(axis=1).sum())}; load {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":

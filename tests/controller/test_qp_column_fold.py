@@ -77,6 +77,9 @@ def test_the_folded_qp_has_the_row_forms_solution_where_joint_bounds_bind(robot)
         at_bound = (np.abs(p.C[fs] @ x - p.l[fs]) < 1e-6) | (np.abs(p.C[fs] @ x - p.u[fs]) < 1e-6)
         binding += int(at_bound.sum())
     assert binding >= 12
+    # without the fold, the builder's layout is the row form's
+    unfolded = QpBuilder(robot, b.tasks, b.contacts, b.constraints, DT, fold_columns=False)
+    assert unfolded.layout == b.layout.row_layout and unfolded.layout.fold is None
 
 
 @pytest.mark.parametrize("speed", [0.2, -0.2])

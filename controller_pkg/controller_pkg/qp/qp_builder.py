@@ -60,12 +60,14 @@ class QpBuilder:
         eliminate_torque: x = [vdot, f] instead of [vdot, tau, f].
         regularization: weights (w_vdot, w_tau, w_force), each >= 0.
         tau_max: torque limits in [Nm], shape (n_joints,); default the model's.
+        fold_columns: fold the column-selecting rows (default); False: C is the row form
+            (every constraint's rows as its geometry gave them: for comparisons).
     """
 
     def __init__(self, robot: RobotModel, tasks: Sequence[Task], contacts: Sequence[Contact],
                  constraints: Sequence[ConstraintPair], dt: float, *,
                  eliminate_torque: bool = True, regularization=(1e-6, 0.0, 1e-6),
-                 tau_max=None):
+                 tau_max=None, fold_columns: bool = True):
         if not (np.isfinite(dt) and dt > 0):
             raise ConfigurationError("dt", f"control period must be > 0 [s], got {dt}")
         reg = np.asarray(regularization, dtype=float)
@@ -84,6 +86,7 @@ class QpBuilder:
         self.tasks, self.contacts = list(tasks), list(contacts)
         self.constraints = list(constraints)
         self.eliminate_torque = bool(eliminate_torque)
+        self.fold_columns = bool(fold_columns)
         self.w_vdot, self.w_tau, self.w_force = (float(w) for w in reg)
         tau_max = robot.limits.tau_max if tau_max is None else np.asarray(tau_max, float)
         if tau_max.shape != (robot.n_joints,) or np.any(tau_max <= 0):
@@ -119,8 +122,9 @@ class QpBuilder:
             ineq.append((p.name, row, row + p.geometry.n_rows))
             levels.append(p.level)
             row += p.geometry.n_rows
-        self.layout = self._fold(QpLayout(nv, na, nf, not self.eliminate_torque, tuple(eq),
-                                          tuple(ineq), tuple(levels)))
+        rows = QpLayout(nv, na, nf, not self.eliminate_torque, tuple(eq), tuple(ineq),
+                        tuple(levels))
+        self.layout = self._fold(rows) if self.fold_columns else rows
         n_in = self.layout.in_blocks[-1][2]
         self._H, self._g = np.zeros((n, n)), np.zeros(n)
         self._A, self._b = np.zeros((n_eq, n)), np.zeros(n_eq)
