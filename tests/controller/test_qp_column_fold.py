@@ -66,6 +66,8 @@ def test_the_folded_qp_has_the_row_forms_solution_where_joint_bounds_bind(robot)
         p = b.build(kin, k * DT)
         r = p.row_form()
         assert r.C.shape[0] == p.C.shape[0] + 3 * robot.n_joints
+        if k == 1:  # a copy (what InfeasibleQp carries) still unfolds after the next builds
+            kept, kept_rows = p.copy(), (r.C.copy(), r.l.copy(), r.u.copy())
         x, xr = folded.solve(p).x, rows.solve(r).x
         nv = robot.nv
         np.testing.assert_allclose(x[:nv], xr[:nv], atol=1e-6)
@@ -77,6 +79,9 @@ def test_the_folded_qp_has_the_row_forms_solution_where_joint_bounds_bind(robot)
         at_bound = (np.abs(p.C[fs] @ x - p.l[fs]) < 1e-6) | (np.abs(p.C[fs] @ x - p.u[fs]) < 1e-6)
         binding += int(at_bound.sum())
     assert binding >= 12
+    copied = kept.row_form()
+    for got, want in zip((copied.C, copied.l, copied.u), kept_rows, strict=True):
+        np.testing.assert_array_equal(got, want)
     # without the fold, the builder's layout is the row form's
     unfolded = QpBuilder(robot, b.tasks, b.contacts, b.constraints, DT, fold_columns=False)
     assert unfolded.layout == b.layout.row_layout and unfolded.layout.fold is None
