@@ -8,6 +8,12 @@ is located by probing: the template is serialized with the field set to successi
 unlike the one before in every byte, and the one offset that holds each value in its
 serialization is the field (padding, which rclpy leaves uninitialised, never does); the
 template is then checked by a round trip through rclpy's deserializer.
+
+The fields of one type are probed together: all set to the same probe value at once, the aligned
+offsets that hold every probe in turn are those fields, in serialization order (six
+serializations per type, not per field: a ConstraintStateArray of 70 rows took 2.1 s one field
+at a time, which a node's first cycle paid). Only when that does not give one offset per field
+(never seen) is each field probed alone.
 """
 
 import struct
@@ -72,6 +78,45 @@ def _locate(msg, parent, name: str, dtype: str) -> int:
     return int(offsets[0]) if offsets.size == 1 else -1
 
 
+def _serialization_key(msg, path: str) -> tuple[int, ...]:
+    """Where a field comes in the serialization (CDR writes fields in definition order).
+
+    Its place in each message's definition and each list's index along the path, depth first.
+    """
+    key, node = [], msg
+    for part in path.split("."):
+        if part.isdigit():
+            key.append(int(part))
+            node = node[int(part)]
+        else:
+            key.append(list(node.get_fields_and_field_types()).index(part))
+            node = getattr(node, part)
+    return tuple(key)
+
+
+def _locate_together(msg, places: list[tuple[object, str]], dtype: str) -> list[int] | None:
+    """Byte offsets of the fields ``places`` (parent, name), all of type ``dtype``.
+
+    In the order of ``places``; None when the probes do not give exactly one offset per field.
+    ``places`` must be in serialization order (:func:`_serialization_key`).
+    """
+    kept = [getattr(parent, name) for parent, name in places]
+    size = np.dtype(dtype).itemsize
+    found = None
+    for probe in _probes(dtype):
+        for parent, name in places:
+            setattr(parent, name, probe)
+        pattern = np.frombuffer(np.array(probe, dtype).tobytes(), "u1")
+        blob = np.frombuffer(serialize_message(msg), "u1")
+        windows = np.lib.stride_tricks.sliding_window_view(blob, size)[_ORIGIN::size]
+        hits = np.all(windows == pattern, axis=1)
+        found = hits if found is None else found & hits
+    for (parent, name), value in zip(places, kept, strict=True):
+        setattr(parent, name, value)
+    offsets = _ORIGIN + size * np.flatnonzero(found)
+    return [int(o) for o in offsets] if offsets.size == len(places) else None
+
+
 class TypedFieldTemplate:
     """Serialize copies of ``template`` that differ in header.stamp and ``fields`` only.
 
@@ -90,20 +135,26 @@ class TypedFieldTemplate:
         self.fields = tuple(fields)
         kind = type(template)
         msg = deserialize_message(serialize_message(template), kind)  # a copy
-        groups: dict[str, tuple[list[int], list[int]]] = {}
+        by_type: dict[str, list[int]] = {}
+        places = []
         for i, path in enumerate(self.fields):
             parent, name = _parent(msg, path)
             dtype = _TYPES.get(_field_type(parent, name))
             if dtype is None:
                 raise ValueError(f"{kind.__name__}: {path} is not a numeric field")
+            places.append((parent, name))
+            by_type.setdefault(dtype, []).append(i)
+        groups: dict[str, tuple[list[int], list[int]]] = {}
+        for dtype, members in by_type.items():
             size = np.dtype(dtype).itemsize
-            offset = _locate(msg, parent, name, dtype)
-            if offset < _ORIGIN or (offset - _ORIGIN) % size:
-                raise ValueError(f"{kind.__name__}: {path} not located in rclpy's "
-                                 "serialization")
-            index, order = groups.setdefault(dtype, ([], []))
-            index.append((offset - _ORIGIN) // size)
-            order.append(i)
+            members.sort(key=lambda i: _serialization_key(msg, self.fields[i]))
+            offsets = _locate_together(msg, [places[i] for i in members], dtype) or \
+                [_locate(msg, *places[i], dtype) for i in members]
+            for i, offset in zip(members, offsets, strict=True):
+                if offset < _ORIGIN or (offset - _ORIGIN) % size:
+                    raise ValueError(f"{kind.__name__}: {self.fields[i]} not located in "
+                                     "rclpy's serialization")
+            groups[dtype] = ([(o - _ORIGIN) // size for o in offsets], members)
         self._buffer = bytearray(serialize_message(template))
         self._stamp_offset = _ORIGIN + 0  # header.stamp opens every message with a header
         self._views = [(np.frombuffer(self._buffer, dtype, (len(self._buffer) - _ORIGIN)
