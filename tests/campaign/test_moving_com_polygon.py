@@ -24,17 +24,18 @@ def moving_polygons():
 
 
 #: Since the default joint-limit rows and base orientation task: up, more upright (tilt 0.082
-#: and 0.071 rad against 0.163 and 0.135), violation 1.1 and 0.3 mm, but relaxed cycles: 655
-#: and 651 (from 0.73 s on) with either default alone, 43 and 189 since the mends below. No
-#: rows were incompatible: the hard QP was feasible at every relaxed cycle (a cold ProxQP
-#: solves it in 7-30 iterations). A warm-started hard attempt ran out of its budget's
-#: iterations (11 outer, after the stance legs' joint-limit rows, with a zero deceleration
-#: figure, toggled in and out of the QP: mended, acceleration_capacity), and the cascade then
-#: reported 0.5-2 % slacks every cycle (its task weight times the CoM row's multiplier), so
-#: the hard QP was never tried again (mended: retried every settle_cycles). What is left: the
-#: retries start from the hard solver's stale iterate, capped at 4 outer iterations.
-RELAXED = pytest.mark.xfail(strict=True, reason="hard QP retries out of iterations from a "
-                            "stale warm start (see RELAXED)")
+#: and 0.070 rad against 0.163 and 0.135), violation 1.1 and 0.02 mm, but relaxed cycles: 655
+#: and 651 (from 0.73 s on) with either default alone; 43 and 189 since the stance legs' rows
+#: have no deceleration figure (acceleration_capacity) and the hard QP is retried every
+#: settle_cycles while relaxing; 21 and 42 since a retry's inner iterations are capped at the
+#: budget's prediction (solve_budget, strict: at ProxQP's own inner cap it got 5 outer
+#: iterations and failed every time, taking 1-4 inner ones per outer). No rows were
+#: incompatible (the hard QP was feasible at every relaxed cycle): what is left is the first
+#: hard cycle at 0.73 s out of its budget's iterations (101 inner over 14 outer) and the
+#: settle_cycles (20) answered by the relaxation after it, whose slacks (0.5-2 % of a CoM row,
+#: its task weight times the row's multiplier) count as relaxed.
+RELAXED = pytest.mark.xfail(strict=True, reason="a hard cycle out of its budget's iterations, "
+                            "then settle_cycles answered by the relaxation (see RELAXED)")
 NAMES = ["com_polygon_moving_004", "com_polygon_moving_013", "com_polygon_moving_022"]
 
 

@@ -30,14 +30,14 @@ class FakeSolver:
     max_iter_in = 9
 
     def __init__(self, cold=False):
-        self.cold, self.cap = cold, None
+        self.cold, self.cap, self.cap_in = cold, None, None
         self.last_iterations, self.last_solve_time, self.last_solve_cpu = 0, 0.0, 0.0
 
     def will_initialise(self, shape):
         return self.cold
 
-    def set_outer_cap(self, cap):
-        self.cap = cap
+    def set_outer_cap(self, cap, cap_in=None):
+        self.cap, self.cap_in = cap, cap_in
 
     def run(self, iterations, seconds=0.0, cpu=None):
         self.last_iterations, self.last_solve_time = iterations, seconds
@@ -58,6 +58,22 @@ def test_the_cap_is_what_the_cost_model_leaves_for_the_solve():
     t = FakeSolver()
     assert budget.admit(t, shape, remaining=2)
     assert t.cap == math.floor((left - 1e-7 * 200) / (1e-8 * 200 * 4))
+    assert s.cap_in is None and t.cap_in is None  # the solver's own inner cap
+
+
+def test_a_strict_solve_has_its_inner_iterations_capped_at_the_prediction():
+    """A speculative solve (strict) cannot overrun its part: each outer iteration is predicted
+    at the inner cap it is given, the prediction's 4 (+ 1), not the solver's 9 (+ 1), so it gets
+    twice the outer iterations it had at the solver's own cap."""
+    budget = SolveBudget(0.01, wall_clock=False, costs=COSTS)
+    budget.start()
+    s, shape = FakeSolver(), (10, 5, 15)
+    assert budget.admit(s, shape, share=0.5, strict=True)
+    assert s.cap_in == 4
+    assert s.cap == math.floor((0.005 - 1e-7 * 200) / (1e-8 * 200 * 5))
+    # its whole cap at its inner cap stays within its part
+    s.run(s.cap * (s.cap_in + 1))
+    assert budget.spent <= 0.005
 
 
 @pytest.mark.parametrize("inner", ["predicted", "worst"])

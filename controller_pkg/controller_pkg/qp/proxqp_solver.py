@@ -59,6 +59,7 @@ class ProxQpSolver(QpSolver):
             raise ConfigurationError("qp.max_iter_in", f"must be >= 1, got {max_iter_in}")
         self.max_iter_in = int(max_iter_in)
         self._cap = self.max_iter
+        self._cap_in = self.max_iter_in
         self._qp = None
         self._shape = None
         #: number of (re)initialisations so far
@@ -81,11 +82,18 @@ class ProxQpSolver(QpSolver):
         """Whether a solve of a QP of ``shape`` (n, n_eq, n_in) initialises the solver."""
         return self._qp is None or tuple(shape) != self._shape
 
-    def set_outer_cap(self, max_iter: int) -> None:
-        """Cap the next solves' outer iterations at ``max_iter`` (>= 1; a time budget's share)."""
+    def set_outer_cap(self, max_iter: int, max_iter_in: int | None = None) -> None:
+        """Cap the next solves' iterations (a time budget's share).
+
+        Outer at ``max_iter`` (>= 1) and, if given, inner per outer at ``max_iter_in`` (at most
+        the solver's own); None: the solver's own inner cap.
+        """
         self._cap = max(1, min(int(max_iter), self.max_iter))
+        self._cap_in = self.max_iter_in if max_iter_in is None else \
+            max(1, min(int(max_iter_in), self.max_iter_in))
         if self._qp is not None:
             self._qp.settings.max_iter = self._cap
+            self._qp.settings.max_iter_in = self._cap_in
 
     def _init(self, H, g, A, b, C, l, u) -> None:
         shape = (H.shape[0], A.shape[0], C.shape[0])
@@ -94,7 +102,7 @@ class ProxQpSolver(QpSolver):
         qp.settings.eps_abs = self.eps_abs
         qp.settings.eps_rel = self.eps_rel
         qp.settings.max_iter = self._cap
-        qp.settings.max_iter_in = self.max_iter_in
+        qp.settings.max_iter_in = self._cap_in
         qp.settings.verbose = False
         # The first solve after init starts from the equality-constrained guess: "previous
         # result" would be the results' uninitialised memory, and two runs of one lockstep

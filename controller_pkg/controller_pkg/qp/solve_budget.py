@@ -127,7 +127,11 @@ class SolveBudget:
         size = float((n_eq + n_in) * n)
         c = self.costs
         fixed = (c.init if solver.will_initialise(shape) else c.setup) * size
-        inner = solver.max_iter_in + 1
+        # strict: the inner iterations are capped at the prediction, so an outer one cannot
+        # take more (at ProxQP's own inner cap, 11, the hard retries after relaxed cycles got 5
+        # outer iterations, too few: they failed where they took 1-4 inner ones per outer)
+        inner_cap = min(math.ceil(c.inner_per_outer), solver.max_iter_in) if strict else None
+        inner = solver.max_iter_in + 1 if inner_cap is None else inner_cap + 1
         per_outer = c.iteration * size * (inner if strict else min(c.inner_per_outer, inner))
         left = (share * self.seconds - self._spent) / max(1, remaining)
         outer = math.floor((left - fixed) / per_outer)
@@ -142,7 +146,7 @@ class SolveBudget:
             # load would refuse every later solve
             self.slowdown = max(1.0, self.slowdown * (1.0 - SLOWDOWN_RATE))
             return False
-        solver.set_outer_cap(outer)
+        solver.set_outer_cap(outer, inner_cap)
         self._pending = (solver, fixed, c.iteration * size)
         return True
 
