@@ -8,8 +8,9 @@ order; the build turns off fused multiply-adds).
 """
 
 import numpy as np
+import pytest
 
-from controller_pkg.formulations.odi_rows import nonlinear_odi_rows
+from controller_pkg.formulations.odi_rows import MARGIN, NEW, adaptive_cycle, nonlinear_odi_rows
 
 
 def spec(kp0, kv0, phi_p, phi_v, depth, h, hd, drift, active):
@@ -48,6 +49,68 @@ def test_odi_rows_read_strided_and_read_only_inputs():
     for a, b in zip(got, spec(kp0, kv0, phi_p, phi_v, depth, h, hd, drift, active), strict=True):
         np.testing.assert_array_equal(a, b)
     assert not np.shares_memory(got[0], kp0)  # new arrays: the rows of a cycle are kept
+
+
+def cycle_spec(h_d, phi_p, phi_v, a_max, h, hd, drift, row_a_max, moved, active, kp0, kv0,
+               h_on, approach):
+    """AdaptiveGains' per-cycle activation test, reset and rows, in NumPy (its rows() before)."""
+    m = h.size
+    a = np.broadcast_to(a_max if row_a_max is None else np.minimum(row_a_max, a_max), (m,))
+    moved = np.zeros(m, dtype=bool) if moved is None else moved
+    margin = (h <= h_d) | (active & (h <= h_on))
+    inside = margin | ((hd < 0.0) & ~margin & (hd * hd >= a * h))
+    new = inside & (~active | moved) | inside & approach & (hd >= 0.0)
+    out = ~inside
+    kp0, kv0, h_on, approach = kp0.copy(), kv0.copy(), h_on.copy(), approach.copy()
+    kp0[out], kv0[out], h_on[out], approach[out] = 0.0, 0.0, h_d, False
+    depth = np.maximum(h_d - h, 0.0)
+    rows = spec(kp0, kv0, phi_p, phi_v, depth, h, hd, drift, inside)
+    return inside, new, margin, (active & out).sum(), kp0, kv0, h_on, approach, depth, rows
+
+
+def random_latched(rng, m, h_d):
+    h = rng.uniform(-0.02, 3 * h_d, m)
+    hd = rng.normal(0, 0.3, m)
+    h[rng.random(m) < 0.1] = np.nan  # a broken row: outside, and stays so
+    active = rng.random(m) < 0.5
+    return (h, hd, rng.normal(0, 2, m), active, np.where(active, rng.uniform(0, 400, m), 0.0),
+            np.where(active, rng.uniform(0, 40, m), 0.0),
+            np.where(active, rng.uniform(h_d, 2 * h_d, m), h_d), active & (rng.random(m) < 0.5))
+
+
+@pytest.mark.parametrize("a_max", [np.inf, 3.0])
+@pytest.mark.parametrize("with_rows", [False, True])
+@pytest.mark.parametrize("with_moved", [False, True])
+def test_adaptive_cycle_is_the_numpy_rule_bit_for_bit(a_max, with_rows, with_moved):
+    rng = np.random.default_rng(7)
+    h_d, phi_p, phi_v = 0.04, 12.5, 7.0
+    for m in (1, 3, 32, 100):
+        for _ in range(20):
+            h, hd, drift, active, kp0, kv0, h_on, approach = random_latched(rng, m, h_d)
+            row_a_max = rng.uniform(0.0, 6.0, m) if with_rows else None
+            if with_rows:
+                row_a_max[rng.random(m) < 0.1] = np.nan
+            moved = rng.random(m) < 0.2 if with_moved else None
+            want = cycle_spec(h_d, phi_p, phi_v, a_max, h, hd, drift, row_a_max, moved, active,
+                              kp0, kv0, h_on, approach)
+            state = [active.copy(), kp0.copy(), kv0.copy(), h_on.copy(), approach.copy(),
+                     np.empty(m), np.empty(m, dtype=np.uint8)]
+            n_inside, n_new, n_left, rows = adaptive_cycle(
+                h_d, phi_p, phi_v, a_max, h, hd, drift, row_a_max,
+                None if moved is None else moved.view(np.uint8), state[0].view(np.uint8),
+                *state[1:4], state[4].view(np.uint8), *state[5:])
+            inside, new, margin, left, *latched, depth, rows_want = want
+            np.testing.assert_array_equal(state[0], inside)
+            np.testing.assert_array_equal((state[6] & NEW) > 0, new)
+            np.testing.assert_array_equal((state[6] & MARGIN) > 0, margin)
+            assert (n_inside, n_new, n_left) == (inside.sum(), new.sum(), left)
+            for got, ref in zip(state[1:6], [*latched, depth], strict=True):
+                np.testing.assert_array_equal(got, ref)
+            if n_inside and not n_new:
+                for got, ref in zip(rows, rows_want, strict=True):
+                    np.testing.assert_array_equal(got, ref)
+            else:
+                assert rows is None  # the caller latches (or has nothing to emit)
 
 
 def test_qp_arrays_are_the_rows_of_the_models_terms():

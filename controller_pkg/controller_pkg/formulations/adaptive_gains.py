@@ -17,7 +17,12 @@ from controller_pkg.formulations.formulation import (
     idle_rows,
     velocity_rows,
 )
-from controller_pkg.formulations.odi_rows import nonlinear_odi_rows
+from controller_pkg.formulations.odi_rows import (
+    MARGIN,
+    NEW,
+    adaptive_cycle,
+    nonlinear_odi_rows,
+)
 
 
 def activation_gains(
@@ -449,10 +454,14 @@ class AdaptiveGains(Formulation):
             self.binding_entry = rule == "binding"
 
     def _resize(self, m: int) -> None:
+        # the latched arrays, written in place by the cycle's kernel (uint8 views of bools)
         self._active = np.zeros(m, dtype=bool)
         self._kp0, self._kv0 = np.zeros(m), np.zeros(m)
         self._h_on = np.full(m, self.h_d)  # height below which an active row stays active
         self._approach = np.zeros(m, dtype=bool)  # re-latched by a bound moving into the state
+        self._depth, self._status = np.zeros(m), np.zeros(m, dtype=np.uint8)
+        self._latched = (self._active.view(np.uint8), self._kp0, self._kv0, self._h_on,
+                         self._approach.view(np.uint8), self._depth, self._status)
         self._bound, self._bound_rate = None, None
 
     @property
@@ -469,15 +478,36 @@ class AdaptiveGains(Formulation):
             self._resize(m)
         h, hd = c.h, c.hd
         if self._bound is None or (c.bound is self._bound and c.bound_rate is self._bound_rate):
-            moved = np.zeros(m, dtype=bool)  # a constant bound's shared arrays: no event
+            moved = None  # a constant bound's shared arrays: no event
         else:
             moved = bound_events(c.bound, c.bound_rate, self._bound, self._bound_rate, dt)
         self._bound, self._bound_rate = _kept(c.bound), _kept(c.bound_rate)
-        inside = (h <= self.h_d) | (self._active & (h <= self._h_on))
+        n_inside, n_new, n_left, odi = adaptive_cycle(
+            self.h_d, self.phi_p, self.phi_v, self.a_max, h, hd, c.drift, c.a_max,
+            None if moved is None else moved.view(np.uint8), *self._latched)
+        if odi is not None and not self.binding_entry:  # the usual cycle: nothing to latch
+            kp, kv, lower = odi
+            return FormulationRows(active=self._active.copy(), lower=lower, kp=kp, kv=kv)
+        if n_inside == 0 and not self.binding_entry:  # far from the bounds (reset by the cycle)
+            return idle_rows(m)
+        return self._latch(c, dt, moved, n_new)
+
+    def _latch(self, c: ConstraintRows, dt: float, moved: np.ndarray | None,
+               n_new: int) -> FormulationRows:
+        """The rows of a cycle in which some row latches its gains (or may enter, binding).
+
+        :func:`adaptive_cycle` has written which rows are inside (``_active``), which need a
+        latch (``_status``, NEW) and reset the rows outside.
+        """
+        m = c.h.size
+        h, hd = c.h, c.hd
+        moved = np.zeros(m, dtype=bool) if moved is None else moved
+        inside = self._active  # in place: the latched state
+        status = self._status
         a_max = np.broadcast_to(self.a_max if c.a_max is None else
                                 np.minimum(c.a_max, self.a_max), (m,))
         entering = np.zeros(m, dtype=bool)
-        approaching = (hd < 0.0) & ~inside
+        approaching = (hd < 0.0) & ((status & MARGIN) == 0)
         idx = np.flatnonzero(approaching) if self.binding_entry else ()
         if len(idx):  # the highest entry any gains give: h_c = 2 v / r, r >= rate_min's or
             v = -hd[idx]  # the budget's (entry_gains)
@@ -490,39 +520,29 @@ class AdaptiveGains(Formulation):
             idx, kp_e, kv_e = idx[binding], kp_e[binding], kv_e[binding]
             entering[idx] = True
             inside |= entering
-            approaching &= ~entering
-        if approaching.any():  # early activation: eq. 27 would ask more than a_max later
-            inside |= approaching & (hd * hd >= a_max * h)
-        if not inside.any():  # the usual case far from the bounds: nothing to compute
-            if self._active.any():
-                self._kp0[:], self._kv0[:] = 0.0, 0.0
-                self._h_on[:] = self.h_d
-                self._approach[:] = False
-            self._active = inside
-            return idle_rows(m)
-        depth = np.maximum(self.h_d - h, 0.0)
-        new = inside & (~self._active | moved) | entering
-        new |= inside & self._approach & (hd >= 0.0)  # caught up (class docstring)
-        if new.any():
-            latch = new & ~entering  # (the entering rows' gains are the entry's, above)
-            # a bound event latches at least the approach the bound imposes (class docstring)
-            hd0 = np.where(moved, np.minimum(hd, c.bound_hd), hd) if moved.any() else hd
-            d = depth[latch]
-            self._kp0[latch], self._kv0[latch] = activation_gains(
-                h[latch], hd0[latch], self.h_d, self.xi, self.rate_min, 1.0 / dt,
-                a_max[latch], (1.0 + self.phi_p * d, 1.0 + self.phi_v * d),
-            )
-            if entering.any():
-                self._kp0[idx], self._kv0[idx] = kp_e, kv_e
-            self._h_on[new] = np.maximum(h[new], self.h_d)
-            self._approach[new] = moved[new] & (hd0[new] < 0.0)
-        outside = ~inside
-        if outside.any():
-            self._kp0[outside] = 0.0
-            self._kv0[outside] = 0.0
-            self._h_on[outside] = self.h_d
-            self._approach[outside] = False
-        self._active = inside
-        kp, kv, lower = nonlinear_odi_rows(self._kp0, self._kv0, self.phi_p, self.phi_v, depth,
-                                           h, hd, c.drift, inside.view(np.uint8))
+        if not n_new and not entering.any():
+            if not inside.any():
+                return idle_rows(m)
+            return self._rows(c, inside)
+        depth = self._depth
+        new = (status & NEW).astype(bool) | entering
+        latch = new & ~entering  # (the entering rows' gains are the entry's, above)
+        # a bound event latches at least the approach the bound imposes (class docstring)
+        hd0 = np.where(moved, np.minimum(hd, c.bound_hd), hd) if moved.any() else hd
+        d = depth[latch]
+        self._kp0[latch], self._kv0[latch] = activation_gains(
+            h[latch], hd0[latch], self.h_d, self.xi, self.rate_min, 1.0 / dt,
+            a_max[latch], (1.0 + self.phi_p * d, 1.0 + self.phi_v * d),
+        )
+        if entering.any():
+            self._kp0[idx], self._kv0[idx] = kp_e, kv_e
+        self._h_on[new] = np.maximum(h[new], self.h_d)
+        self._approach[new] = moved[new] & (hd0[new] < 0.0)
+        return self._rows(c, inside)
+
+    def _rows(self, c: ConstraintRows, inside: np.ndarray) -> FormulationRows:
+        """The ODI rows of the latched gains (eqs. 28-29) where ``inside``."""
+        kp, kv, lower = nonlinear_odi_rows(self._kp0, self._kv0, self.phi_p, self.phi_v,
+                                           self._depth, c.h, c.hd, c.drift,
+                                           inside.view(np.uint8))
         return FormulationRows(active=inside.copy(), lower=lower, kp=kp, kv=kv)

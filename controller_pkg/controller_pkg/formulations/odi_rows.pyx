@@ -7,9 +7,31 @@ r"""The rows of the nonlinear ODI of latched gains (eqs. 28-29), one cycle: nati
 with d the depth below the margin. One loop over the rows on C doubles, each figure in the
 order of the formula (the build turns off fused multiply-adds, so it rounds as NumPy's
 element-wise operations do).
+
+:func:`adaptive_cycle` is the per-cycle pass of :class:`AdaptiveGains`: which rows are inside
+its activation region given the latched arrays, which need a latch decision, and the rows of
+the cycle when none does. What to latch (eq. 27, the binding entry, bound events) is decided
+in ``adaptive_gains.py``.
 """
 
+from libc.math cimport INFINITY
+
 import numpy as np
+
+#: :func:`adaptive_cycle`'s status bits: the row needs a latch this cycle (it entered, its
+#: bound moved, or it caught up with a bound that moved into it) ...
+NEW = 1
+#: ... it is inside by the margin or its hysteresis (not by the budget's early rule alone)
+MARGIN = 2
+
+
+cdef inline void _odi_row(Py_ssize_t i, const double[:] kp0, const double[:] kv0,
+                          double phi_p, double phi_v, double depth, const double[:] h,
+                          const double[:] hd, const double[:] drift, bint active,
+                          double[::1] kp, double[::1] kv, double[::1] lower) noexcept nogil:
+    kp[i] = kp0[i] * (1.0 + phi_p * depth)
+    kv[i] = kv0[i] * (1.0 + phi_v * depth)
+    lower[i] = -kv[i] * hd[i] - kp[i] * h[i] - drift[i] if active else -INFINITY
 
 
 def nonlinear_odi_rows(const double[:] kp0, const double[:] kv0, double phi_p, double phi_v,
@@ -33,9 +55,83 @@ def nonlinear_odi_rows(const double[:] kp0, const double[:] kv0, double phi_p, d
     cdef double[::1] kp = kp_out
     cdef double[::1] kv = kv_out
     cdef double[::1] lower = lower_out
-    cdef double inf = float("inf")
     for i in range(m):
-        kp[i] = kp0[i] * (1.0 + phi_p * depth[i])
-        kv[i] = kv0[i] * (1.0 + phi_v * depth[i])
-        lower[i] = -kv[i] * hd[i] - kp[i] * h[i] - drift[i] if active[i] else -inf
+        _odi_row(i, kp0, kv0, phi_p, phi_v, depth[i], h, hd, drift, active[i], kp, kv, lower)
     return kp_out, kv_out, lower_out
+
+
+def adaptive_cycle(double h_d, double phi_p, double phi_v, double a_max,
+                   const double[:] h, const double[:] hd, const double[:] drift,
+                   const double[:] row_a_max, const unsigned char[:] moved,
+                   unsigned char[::1] active, double[::1] kp0, double[::1] kv0,
+                   double[::1] h_on, unsigned char[::1] approach, double[::1] depth,
+                   unsigned char[::1] status):
+    r"""One cycle of :class:`AdaptiveGains`' POSITION rows on its latched arrays, in place.
+
+    A row is inside when :math:`h \leq h_d`, or active and :math:`h \leq h_{on}` (its
+    activation height), or approaching with :math:`\dot h^2 \geq a_{max} h` (the budget's
+    early activation); ``active`` becomes that. A row inside needs a latch (``NEW``) when it
+    was not active, its bound moved, or it approached a moving bound and now has
+    :math:`\dot h \geq 0`. Rows outside are reset (gains 0, ``h_on = h_d``, no approach).
+
+    Args:
+        h_d: activation margin, > 0.
+        phi_p: spring density in [1/unit].
+        phi_v: damper density in [1/unit].
+        a_max: the formulation's budget in [unit/s^2] (inf: none).
+        h: constraint values, shape (m,).
+        hd: their rates, shape (m,).
+        drift: the rows' drift, shape (m,).
+        row_a_max: the robot's figure per row, shape (m,), or None; the budget is the smaller.
+        moved: 1 where the bound had an event this cycle, shape (m,), or None (none).
+        active: the rows active last cycle (uint8), shape (m,); written: this cycle's.
+        kp0: latched Kp per row; written: 0 outside.
+        kv0: latched Kv per row; written: 0 outside.
+        h_on: activation height per row; written: h_d outside.
+        approach: 1 where the latch followed a bound moving in (uint8); written: 0 outside.
+        depth: written: the depth below the margin, max(h_d - h, 0), shape (m,).
+        status: written: the ``NEW`` and ``MARGIN`` bits per row, shape (m,).
+
+    Returns:
+        (rows inside, rows needing a latch, rows left, (Kp, Kv, lower) or None): the rows,
+        new arrays of shape (m,), when some row is inside and none needs a latch.
+    """
+    cdef Py_ssize_t i, m = h.shape[0]
+    cdef Py_ssize_t n_inside = 0, n_new = 0, n_left = 0
+    cdef bint was, inside, margin
+    cdef double a, d, hi, hdi
+    cdef bint has_rows = row_a_max is not None, has_moved = moved is not None
+    for i in range(m):
+        hi, hdi, was = h[i], hd[i], active[i]
+        margin = hi <= h_d or (was and hi <= h_on[i])
+        inside = margin
+        if not inside and hdi < 0.0:
+            a = a_max
+            if has_rows:  # np.minimum: NaN wins
+                a = row_a_max[i]
+                if a != a or a_max != a_max:
+                    a = a + a_max
+                elif a_max < a:
+                    a = a_max
+            inside = hdi * hdi >= a * hi
+        d = h_d - hi
+        depth[i] = 0.0 if d < 0.0 else d  # np.maximum(., 0): NaN stays
+        status[i] = MARGIN if margin else 0
+        if inside:
+            n_inside += 1
+            if not was or (has_moved and moved[i]) or (approach[i] and hdi >= 0.0):
+                status[i] |= NEW
+                n_new += 1
+        else:
+            n_left += was
+            kp0[i], kv0[i], h_on[i], approach[i] = 0.0, 0.0, h_d, 0
+        active[i] = inside
+    if n_inside == 0 or n_new:
+        return n_inside, n_new, n_left, None
+    kp_out, kv_out, lower_out = np.empty(m), np.empty(m), np.empty(m)
+    cdef double[::1] kp = kp_out
+    cdef double[::1] kv = kv_out
+    cdef double[::1] lower = lower_out
+    for i in range(m):
+        _odi_row(i, kp0, kv0, phi_p, phi_v, depth[i], h, hd, drift, active[i], kp, kv, lower)
+    return n_inside, n_new, n_left, (kp_out, kv_out, lower_out)
