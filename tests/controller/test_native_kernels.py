@@ -10,7 +10,15 @@ order; the build turns off fused multiply-adds).
 import numpy as np
 import pytest
 
-from controller_pkg.formulations.odi_rows import MARGIN, NEW, adaptive_cycle, nonlinear_odi_rows
+from controller_pkg.formulations.odi_rows import (
+    MARGIN,
+    NEW,
+    adaptive_cycle,
+    damper_rows,
+    delprete_bounds,
+    nonlinear_odi_rows,
+    viability_rows,
+)
 
 
 def spec(kp0, kv0, phi_p, phi_v, depth, h, hd, drift, active):
@@ -111,6 +119,67 @@ def test_adaptive_cycle_is_the_numpy_rule_bit_for_bit(a_max, with_rows, with_mov
                     np.testing.assert_array_equal(got, ref)
             else:
                 assert rows is None  # the caller latches (or has nothing to emit)
+
+
+def damper_spec(kp, kv, h_d, always, h, hd, drift):
+    """Eq. 19 in NumPy (VelocityDamper.rows before its kernel)."""
+    active = np.ones(h.size, dtype=bool) if always else h <= h_d
+    lower = np.where(active, -kv * hd - kp * h - drift, -np.inf)
+    return active, lower, np.where(active, kp, 0.0), np.where(active, kv, 0.0)
+
+
+def viability_spec(h_d, dt, h, hd, drift, active, alpha):
+    """Eq. 21's switching in NumPy (Viability.rows before its kernel); returns the state too."""
+    alpha = alpha.copy()
+    inside = h <= h_d
+    new = inside & ~active & (hd < 0.0)
+    alpha[new] = hd[new] ** 2 / h_d
+    active = inside & (active | new)
+    alpha[~active] = 0.0
+    root = np.sqrt(alpha * np.maximum(h, 0.0))
+    lower = np.where(active, -(hd + root) / dt - drift, -np.inf)
+    kp = np.where(active & (h > 0.0), root / (dt * np.where(h > 0.0, h, 1.0)), 0.0)
+    return (active, lower, kp, np.where(active, 1.0 / dt, 0.0)), alpha
+
+
+def delprete_spec(h, hd, a, dt):
+    """Del Prete's bound in NumPy (delprete_lower_bound before its kernel)."""
+    stop = -hd / dt
+    q3 = 2.0 / dt**2 * (-h - dt * hd)
+    nonzero = h != 0.0
+    q2 = np.where(nonzero, hd * hd / (2.0 * np.where(nonzero, h, 1.0)), 0.0)
+    slow = np.where(nonzero, np.maximum(q2, stop), 0.0)
+    pos = np.where((hd > 0.0) | (q3 < stop), q3, slow)
+    b = 2.0 * dt * hd - a * dt**2
+    c = hd * hd - 2.0 * a * (h + dt * hd)
+    delta = b * b - 4.0 * dt**2 * c
+    root = (-b - np.sqrt(np.maximum(delta, 0.0))) / (2.0 * dt**2)
+    via = np.minimum(np.where(delta >= 0.0, root, stop), stop)
+    return np.maximum(pos, via)
+
+
+def test_peer_formulations_rows_equal_their_numpy_formulas_bit_for_bit():
+    rng = np.random.default_rng(11)
+    dt, h_d = 0.005, 0.04
+    for m in (1, 5, 32, 100):
+        for _ in range(20):
+            h, hd, drift, active, *_ = random_latched(rng, m, h_d)
+            h[rng.random(m) < 0.1] = 0.0  # on the bound: Del Prete's h = 0 branch
+            for always in (False, True):
+                got = damper_rows(5.0 / dt, 1.0 / dt, h_d, always, h, hd, drift)
+                for a, b in zip(got, damper_spec(5.0 / dt, 1.0 / dt, h_d, always, h, hd, drift),
+                                strict=True):
+                    np.testing.assert_array_equal(a, b)
+            alpha = np.where(active, rng.uniform(0, 5, m), 0.0)
+            want, want_alpha = viability_spec(h_d, dt, h, hd, drift, active, alpha)
+            state = active.copy()
+            got = viability_rows(h_d, dt, h, hd, drift, state.view(np.uint8), alpha)
+            for a, b in zip(got, want, strict=True):
+                np.testing.assert_array_equal(a, b)
+            np.testing.assert_array_equal(state, want[0])
+            np.testing.assert_array_equal(alpha, want_alpha)
+            np.testing.assert_array_equal(delprete_bounds(h, hd, 2.0, dt),
+                                          delprete_spec(h, hd, 2.0, dt))
 
 
 def test_qp_arrays_are_the_rows_of_the_models_terms():

@@ -14,7 +14,7 @@ the cycle when none does. What to latch (eq. 27, the binding entry, bound events
 in ``adaptive_gains.py``.
 """
 
-from libc.math cimport INFINITY
+from libc.math cimport INFINITY, sqrt
 
 import numpy as np
 
@@ -135,3 +135,113 @@ def adaptive_cycle(double h_d, double phi_p, double phi_v, double a_max,
     for i in range(m):
         _odi_row(i, kp0, kv0, phi_p, phi_v, depth[i], h, hd, drift, active[i], kp, kv, lower)
     return n_inside, n_new, n_left, (kp_out, kv_out, lower_out)
+
+
+cdef inline double _np_max(double a, double b) noexcept nogil:
+    """np.maximum: NaN wins."""
+    if a != a or b != b:
+        return a + b
+    return a if a >= b else b
+
+
+cdef inline double _np_min(double a, double b) noexcept nogil:
+    """np.minimum: NaN wins."""
+    if a != a or b != b:
+        return a + b
+    return a if a <= b else b
+
+
+def damper_rows(double kp, double kv, double h_d, bint always, const double[:] h,
+                const double[:] hd, const double[:] drift):
+    r"""(active, lower, Kp, Kv) of the velocity damper's rows (eq. 19), new arrays of (m,).
+
+    .. math:: \text{lower} = -K_v \dot h - K_p h - \text{drift} \ (h \leq h_d \text{ or always})
+
+    Args:
+        kp: alpha / dt in [1/s^2].
+        kv: 1 / dt in [1/s].
+        h_d: activation margin (ignored when ``always``).
+        always: every row active.
+        h: constraint values, shape (m,).
+        hd: their rates, shape (m,).
+        drift: the rows' drift, shape (m,).
+    """
+    cdef Py_ssize_t i, m = h.shape[0]
+    active_out = np.empty(m, dtype=bool)
+    lower_out, kp_out, kv_out = np.empty(m), np.empty(m), np.empty(m)
+    cdef unsigned char[::1] active = active_out.view(np.uint8)
+    cdef double[::1] lower = lower_out
+    cdef double[::1] kps = kp_out
+    cdef double[::1] kvs = kv_out
+    cdef bint on
+    for i in range(m):
+        on = always or h[i] <= h_d
+        active[i] = on
+        lower[i] = -kv * hd[i] - kp * h[i] - drift[i] if on else -INFINITY
+        kps[i], kvs[i] = (kp, kv) if on else (0.0, 0.0)
+    return active_out, lower_out, kp_out, kv_out
+
+
+def viability_rows(double h_d, double dt, const double[:] h, const double[:] hd,
+                   const double[:] drift, unsigned char[::1] active, double[::1] alpha):
+    r"""(active, lower, Kp, Kv) of eq. 21's rows, new arrays of (m,); its state in place.
+
+    A row inside the margin latches :math:`\alpha = \dot h^2 / h_d` the first cycle it
+    approaches and stays active while inside; then
+    :math:`\text{lower} = -(\dot h + \sqrt{\alpha \max(h, 0)}) / dt - \text{drift}`.
+
+    Args:
+        h_d: activation margin, > 0.
+        dt: control period in [s].
+        h: constraint values, shape (m,).
+        hd: their rates, shape (m,).
+        drift: the rows' drift, shape (m,).
+        active: the rows active last cycle (uint8), shape (m,); written: this cycle's.
+        alpha: the latched alpha per row; written: 0 where inactive.
+    """
+    cdef Py_ssize_t i, m = h.shape[0]
+    active_out = np.empty(m, dtype=bool)
+    lower_out, kp_out, kv_out = np.empty(m), np.empty(m), np.empty(m)
+    cdef unsigned char[::1] on = active_out.view(np.uint8)
+    cdef double[::1] lower = lower_out
+    cdef double[::1] kp = kp_out
+    cdef double[::1] kv = kv_out
+    cdef bint inside, new
+    cdef double root
+    for i in range(m):
+        inside = h[i] <= h_d
+        new = inside and not active[i] and hd[i] < 0.0
+        if new:
+            alpha[i] = hd[i] * hd[i] / h_d  # alpha = 2 hdd_const
+        on[i] = active[i] = inside and (active[i] or new)
+        if not on[i]:
+            alpha[i] = 0.0
+        root = sqrt(alpha[i] * _np_max(h[i], 0.0))
+        lower[i] = -(hd[i] + root) / dt - drift[i] if on[i] else -INFINITY
+        kp[i] = root / (dt * h[i]) if on[i] and h[i] > 0.0 else 0.0
+        kv[i] = 1.0 / dt if on[i] else 0.0
+    return active_out, lower_out, kp_out, kv_out
+
+
+def delprete_bounds(const double[:] h, const double[:] hd, double a, double dt):
+    """Del Prete's lower bound on hdd per row (``viability_delprete``'s docstring), (m,)."""
+    cdef Py_ssize_t i, m = h.shape[0]
+    out = np.empty(m)
+    cdef double[::1] bound = out
+    cdef double dt2 = dt ** 2
+    cdef double k_q3 = 2.0 / dt2, k_b = 2.0 * dt, a_dt2 = a * dt2, k_c = 2.0 * a
+    cdef double k_delta = 4.0 * dt2, k_root = 2.0 * dt2
+    cdef double hi, hdi, stop, q3, slow, pos, b, c, delta, root, via
+    for i in range(m):
+        hi, hdi = h[i], hd[i]
+        stop = -hdi / dt  # the acceleration that stops the row in one step
+        q3 = k_q3 * (-hi - dt * hdi)
+        slow = _np_max(hdi * hdi / (2.0 * hi), stop) if hi != 0.0 else 0.0
+        pos = q3 if (hdi > 0.0 or q3 < stop) else slow
+        b = k_b * hdi - a_dt2
+        c = hdi * hdi - k_c * (hi + dt * hdi)
+        delta = b * b - k_delta * c
+        root = (-b - sqrt(_np_max(delta, 0.0))) / k_root
+        via = _np_min(root if delta >= 0.0 else stop, stop)
+        bound[i] = _np_max(pos, via)
+    return out

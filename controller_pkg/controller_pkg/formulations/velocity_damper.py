@@ -8,6 +8,7 @@ from controller_pkg.constraints.constraint import ConstraintKind, ConstraintRows
 from controller_pkg.constraints.validation import check_keys, get_bool, get_float
 from controller_pkg.errors import ConstraintDefinitionError
 from controller_pkg.formulations.formulation import Formulation, FormulationRows, velocity_rows
+from controller_pkg.formulations.odi_rows import damper_rows
 
 
 class VelocityDamper(Formulation):
@@ -60,11 +61,7 @@ class VelocityDamper(Formulation):
         """QP rows for ``c``; ``dt`` is the control period in [s]."""
         if c.kind is ConstraintKind.VELOCITY:
             return velocity_rows(c, 1.0 / dt)
-        m = c.h.size
-        active = np.ones(m, dtype=bool) if self.always_active else c.h <= self.h_d
-        kp, kv = self.alpha / dt, 1.0 / dt
-        lower = np.where(active, -kv * c.hd - kp * c.h - c.drift, -np.inf)
-        return FormulationRows(
-            active=active, lower=lower, kp=np.where(active, kp, 0.0),
-            kv=np.where(active, kv, 0.0),
-        )
+        active, lower, kp, kv = damper_rows(self.alpha / dt, 1.0 / dt,
+                                            np.inf if self.h_d is None else self.h_d,
+                                            self.always_active, c.h, c.hd, c.drift)
+        return FormulationRows(active=active, lower=lower, kp=kp, kv=kv)

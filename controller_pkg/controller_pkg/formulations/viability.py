@@ -8,6 +8,7 @@ from controller_pkg.constraints.constraint import ConstraintKind, ConstraintRows
 from controller_pkg.constraints.validation import check_keys, get_float
 from controller_pkg.errors import ConstraintDefinitionError
 from controller_pkg.formulations.formulation import Formulation, FormulationRows, velocity_rows
+from controller_pkg.formulations.odi_rows import viability_rows
 
 
 class Viability(Formulation):
@@ -61,16 +62,6 @@ class Viability(Formulation):
         if self._active.size != m:
             self._active = np.zeros(m, dtype=bool)
             self._alpha = np.zeros(m)
-        h, hd = c.h, c.hd
-        inside = h <= self.h_d
-        new = inside & ~self._active & (hd < 0.0)
-        self._alpha[new] = hd[new] ** 2 / self.h_d  # alpha = 2 hdd_const
-        active = inside & (self._active | new)
-        self._alpha[~active] = 0.0
-        self._active = active
-        root = np.sqrt(self._alpha * np.maximum(h, 0.0))
-        lower = np.where(active, -(hd + root) / dt - c.drift, -np.inf)
-        kp = np.where(active & (h > 0.0), root / (dt * np.where(h > 0.0, h, 1.0)), 0.0)
-        return FormulationRows(
-            active=active.copy(), lower=lower, kp=kp, kv=np.where(active, 1.0 / dt, 0.0)
-        )
+        active, lower, kp, kv = viability_rows(self.h_d, dt, c.h, c.hd, c.drift,
+                                               self._active.view(np.uint8), self._alpha)
+        return FormulationRows(active=active, lower=lower, kp=kp, kv=kv)

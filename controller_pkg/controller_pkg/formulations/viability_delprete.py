@@ -52,6 +52,7 @@ from controller_pkg.constraints.constraint import ConstraintKind, ConstraintRows
 from controller_pkg.constraints.validation import check_keys, get_float
 from controller_pkg.errors import ConstraintDefinitionError
 from controller_pkg.formulations.formulation import Formulation, FormulationRows, velocity_rows
+from controller_pkg.formulations.odi_rows import delprete_bounds
 
 
 def delprete_lower_bound(h: np.ndarray, hd: np.ndarray, a: float, dt: float) -> np.ndarray:
@@ -68,18 +69,7 @@ def delprete_lower_bound(h: np.ndarray, hd: np.ndarray, a: float, dt: float) -> 
     """
     h = np.asarray(h, dtype=float)
     hd = np.asarray(hd, dtype=float)
-    stop = -hd / dt  # the acceleration that stops the row in one step
-    q3 = 2.0 / dt**2 * (-h - dt * hd)
-    nonzero = h != 0.0
-    q2 = np.where(nonzero, hd * hd / (2.0 * np.where(nonzero, h, 1.0)), 0.0)
-    slow = np.where(nonzero, np.maximum(q2, stop), 0.0)
-    pos = np.where((hd > 0.0) | (q3 < stop), q3, slow)
-    b = 2.0 * dt * hd - a * dt**2
-    c = hd * hd - 2.0 * a * (h + dt * hd)
-    delta = b * b - 4.0 * dt**2 * c
-    root = (-b - np.sqrt(np.maximum(delta, 0.0))) / (2.0 * dt**2)
-    via = np.minimum(np.where(delta >= 0.0, root, stop), stop)
-    return np.maximum(pos, via)
+    return delprete_bounds(h, hd, a, dt)
 
 
 class ViabilityDelPrete(Formulation):
