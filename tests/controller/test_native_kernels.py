@@ -158,6 +158,16 @@ def delprete_spec(h, hd, a, dt):
     return np.maximum(pos, via)
 
 
+def written_rows(m):
+    """(active, lower, kp, kv) filled with garbage, for a kernel to overwrite."""
+    return (np.ones(m, dtype=bool), np.full(m, 7.0), np.full(m, 7.0), np.full(m, 7.0))
+
+
+def views(rows):
+    """The kernels' arguments for ``rows``: active as uint8."""
+    return rows[0].view(np.uint8), *rows[1:]
+
+
 def test_peer_formulations_rows_equal_their_numpy_formulas_bit_for_bit():
     rng = np.random.default_rng(11)
     dt, h_d = 0.005, 0.04
@@ -166,14 +176,15 @@ def test_peer_formulations_rows_equal_their_numpy_formulas_bit_for_bit():
             h, hd, drift, active, *_ = random_latched(rng, m, h_d)
             h[rng.random(m) < 0.1] = 0.0  # on the bound: Del Prete's h = 0 branch
             for always in (False, True):
-                got = damper_rows(5.0 / dt, 1.0 / dt, h_d, always, h, hd, drift)
+                got = written_rows(m)
+                damper_rows(5.0 / dt, 1.0 / dt, h_d, always, h, hd, drift, *views(got))
                 for a, b in zip(got, damper_spec(5.0 / dt, 1.0 / dt, h_d, always, h, hd, drift),
                                 strict=True):
                     np.testing.assert_array_equal(a, b)
             alpha = np.where(active, rng.uniform(0, 5, m), 0.0)
             want, want_alpha = viability_spec(h_d, dt, h, hd, drift, active, alpha)
-            state = active.copy()
-            got = viability_rows(h_d, dt, h, hd, drift, state.view(np.uint8), alpha)
+            state, got = active.copy(), written_rows(m)
+            viability_rows(h_d, dt, h, hd, drift, state.view(np.uint8), alpha, *views(got))
             for a, b in zip(got, want, strict=True):
                 np.testing.assert_array_equal(a, b)
             np.testing.assert_array_equal(state, want[0])

@@ -76,6 +76,11 @@ def velocity_rows(c: ConstraintRows, gamma: float) -> FormulationRows:
     return FormulationRows(active=active, lower=-gamma * c.h - c.drift, kp=kp, kv=kv)
 
 
+def empty_rows(m: int) -> FormulationRows:
+    """New, uninitialised rows of m entries, for a kernel to write (``active`` as uint8)."""
+    return FormulationRows(np.empty(m, dtype=bool), np.empty(m), np.empty(m), np.empty(m))
+
+
 _VELOCITY: dict[tuple[int, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 

@@ -152,8 +152,9 @@ cdef inline double _np_min(double a, double b) noexcept nogil:
 
 
 def damper_rows(double kp, double kv, double h_d, bint always, const double[:] h,
-                const double[:] hd, const double[:] drift):
-    r"""(active, lower, Kp, Kv) of the velocity damper's rows (eq. 19), new arrays of (m,).
+                const double[:] hd, const double[:] drift, unsigned char[::1] active,
+                double[::1] lower, double[::1] kps, double[::1] kvs):
+    r"""The velocity damper's rows (eq. 19), written into (active, lower, Kp, Kv), each (m,).
 
     .. math:: \text{lower} = -K_v \dot h - K_p h - \text{drift} \ (h \leq h_d \text{ or always})
 
@@ -165,26 +166,24 @@ def damper_rows(double kp, double kv, double h_d, bint always, const double[:] h
         h: constraint values, shape (m,).
         hd: their rates, shape (m,).
         drift: the rows' drift, shape (m,).
+        active: written: 1 where the row is enforced (uint8).
+        lower: written: the rows' lower bounds.
+        kps: written: Kp per row (0 where inactive).
+        kvs: written: Kv per row (0 where inactive).
     """
     cdef Py_ssize_t i, m = h.shape[0]
-    active_out = np.empty(m, dtype=bool)
-    lower_out, kp_out, kv_out = np.empty(m), np.empty(m), np.empty(m)
-    cdef unsigned char[::1] active = active_out.view(np.uint8)
-    cdef double[::1] lower = lower_out
-    cdef double[::1] kps = kp_out
-    cdef double[::1] kvs = kv_out
     cdef bint on
     for i in range(m):
         on = always or h[i] <= h_d
         active[i] = on
         lower[i] = -kv * hd[i] - kp * h[i] - drift[i] if on else -INFINITY
         kps[i], kvs[i] = (kp, kv) if on else (0.0, 0.0)
-    return active_out, lower_out, kp_out, kv_out
 
 
 def viability_rows(double h_d, double dt, const double[:] h, const double[:] hd,
-                   const double[:] drift, unsigned char[::1] active, double[::1] alpha):
-    r"""(active, lower, Kp, Kv) of eq. 21's rows, new arrays of (m,); its state in place.
+                   const double[:] drift, unsigned char[::1] active, double[::1] alpha,
+                   unsigned char[::1] on, double[::1] lower, double[::1] kp, double[::1] kv):
+    r"""Eq. 21's rows, written into (on, lower, Kp, Kv), each (m,); its state in place.
 
     A row inside the margin latches :math:`\alpha = \dot h^2 / h_d` the first cycle it
     approaches and stays active while inside; then
@@ -198,14 +197,12 @@ def viability_rows(double h_d, double dt, const double[:] h, const double[:] hd,
         drift: the rows' drift, shape (m,).
         active: the rows active last cycle (uint8), shape (m,); written: this cycle's.
         alpha: the latched alpha per row; written: 0 where inactive.
+        on: written: this cycle's active rows (uint8), the rows' copy.
+        lower: written: the rows' lower bounds.
+        kp: written: the equivalent Kp per row.
+        kv: written: Kv per row (1/dt where active).
     """
     cdef Py_ssize_t i, m = h.shape[0]
-    active_out = np.empty(m, dtype=bool)
-    lower_out, kp_out, kv_out = np.empty(m), np.empty(m), np.empty(m)
-    cdef unsigned char[::1] on = active_out.view(np.uint8)
-    cdef double[::1] lower = lower_out
-    cdef double[::1] kp = kp_out
-    cdef double[::1] kv = kv_out
     cdef bint inside, new
     cdef double root
     for i in range(m):
@@ -220,7 +217,6 @@ def viability_rows(double h_d, double dt, const double[:] h, const double[:] hd,
         lower[i] = -(hd[i] + root) / dt - drift[i] if on[i] else -INFINITY
         kp[i] = root / (dt * h[i]) if on[i] and h[i] > 0.0 else 0.0
         kv[i] = 1.0 / dt if on[i] else 0.0
-    return active_out, lower_out, kp_out, kv_out
 
 
 def delprete_bounds(const double[:] h, const double[:] hd, double a, double dt):

@@ -7,7 +7,12 @@ import numpy as np
 from controller_pkg.constraints.constraint import ConstraintKind, ConstraintRows
 from controller_pkg.constraints.validation import check_keys, get_bool, get_float
 from controller_pkg.errors import ConstraintDefinitionError
-from controller_pkg.formulations.formulation import Formulation, FormulationRows, velocity_rows
+from controller_pkg.formulations.formulation import (
+    Formulation,
+    FormulationRows,
+    empty_rows,
+    velocity_rows,
+)
 from controller_pkg.formulations.odi_rows import damper_rows
 
 
@@ -61,7 +66,8 @@ class VelocityDamper(Formulation):
         """QP rows for ``c``; ``dt`` is the control period in [s]."""
         if c.kind is ConstraintKind.VELOCITY:
             return velocity_rows(c, 1.0 / dt)
-        active, lower, kp, kv = damper_rows(self.alpha / dt, 1.0 / dt,
-                                            np.inf if self.h_d is None else self.h_d,
-                                            self.always_active, c.h, c.hd, c.drift)
-        return FormulationRows(active=active, lower=lower, kp=kp, kv=kv)
+        rows = empty_rows(c.h.size)
+        damper_rows(self.alpha / dt, 1.0 / dt, np.inf if self.h_d is None else self.h_d,
+                    self.always_active, c.h, c.hd, c.drift, rows.active.view(np.uint8),
+                    rows.lower, rows.kp, rows.kv)
+        return rows

@@ -7,7 +7,12 @@ import numpy as np
 from controller_pkg.constraints.constraint import ConstraintKind, ConstraintRows
 from controller_pkg.constraints.validation import check_keys, get_float
 from controller_pkg.errors import ConstraintDefinitionError
-from controller_pkg.formulations.formulation import Formulation, FormulationRows, velocity_rows
+from controller_pkg.formulations.formulation import (
+    Formulation,
+    FormulationRows,
+    empty_rows,
+    velocity_rows,
+)
 from controller_pkg.formulations.odi_rows import viability_rows
 
 
@@ -62,6 +67,7 @@ class Viability(Formulation):
         if self._active.size != m:
             self._active = np.zeros(m, dtype=bool)
             self._alpha = np.zeros(m)
-        active, lower, kp, kv = viability_rows(self.h_d, dt, c.h, c.hd, c.drift,
-                                               self._active.view(np.uint8), self._alpha)
-        return FormulationRows(active=active, lower=lower, kp=kp, kv=kv)
+        rows = empty_rows(m)
+        viability_rows(self.h_d, dt, c.h, c.hd, c.drift, self._active.view(np.uint8),
+                       self._alpha, rows.active.view(np.uint8), rows.lower, rows.kp, rows.kv)
+        return rows
