@@ -40,7 +40,7 @@ from controller_pkg.collision.drift import (
     pair_rate,
 )
 from controller_pkg.collision.fcl_distance import FclDistance
-from controller_pkg.collision.pair_cycle import pairs_kinematics
+from controller_pkg.collision.pair_cycle import pairs_kinematics, pairs_rows
 from controller_pkg.collision.pair_distance import PairDistance
 from controller_pkg.collision.pair_kinematics import (
     PairKinematics,
@@ -76,6 +76,7 @@ __all__ = [
     "pair_kinematics",
     "pair_rate",
     "pairs_kinematics",
+    "pairs_rows",
     "point_pair_kinematics",
     "preferred_engine",
 ]

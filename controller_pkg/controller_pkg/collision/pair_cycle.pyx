@@ -51,17 +51,42 @@ def pairs_kinematics(pairs, model, kin, str drift="witness"):
     Returns:
         list of (PairKinematics, PairDistance), one per pair.
     """
+    cdef PairCycle c
+    return [(c.result(drift, kin), c.dist) for c in _cycles(pairs, model, kin)]
+
+
+def pairs_rows(pairs, model, kin, str drift, double[:, ::1] J, double[::1] value,
+               double[::1] rate, double[::1] drift_out):
+    """The pairs' rows at ``kin`` written into J (m, nv), value, rate and drift (m,).
+
+    What :func:`pairs_kinematics` gives (the distance, its rate, the Jacobian row and the
+    ``drift`` model's drift of each pair), without its objects.
+
+    Returns:
+        list of PairDistance, one per pair.
+    """
+    cdef PairCycle c
+    cdef Py_ssize_t k = 0, j, nv = J.shape[1]
+    cdef const double[:] row
+    dists = []
+    for c in _cycles(pairs, model, kin):
+        row = c.J
+        for j in range(nv):
+            J[k, j] = row[j]
+        value[k], rate[k], drift_out[k] = c.delta, c.rate, c.drift(drift, kin)
+        dists.append(c.dist)
+        k += 1
+    return dists
+
+
+cdef list _cycles(pairs, model, kin):
+    """The pairs' PairCycle at ``kin``, computed for those not cached at its stamp."""
     stamp = kin.stamp
     stale = [p for p in pairs if stamp == 0 or p._cache[0] != stamp]
     if stale:
         for pair, cycle in zip(stale, _pair_cycles(stale, model, kin.data, kin.v), strict=True):
             pair._cache = (stamp, cycle)
-    out = []
-    cdef PairCycle c
-    for p in pairs:
-        c = p._cache[1]
-        out.append((c.result(drift, kin), c.dist))
-    return out
+    return [p._cache[1] for p in pairs]
 
 
 def _pair_cycles(list pairs, model, data, v):
@@ -116,7 +141,8 @@ cdef class PairCycle:
 
     cdef public object pair, frames, dist, J
     cdef dict _results
-    cdef double delta, rate, n_acc
+    cdef double delta, rate, n_acc, _witness
+    cdef bint _has_witness
     cdef double x1[3]
     cdef double x2[3]
     cdef double n[3]
@@ -171,6 +197,7 @@ cdef class PairCycle:
         _cross(self.x2, self.n, pn2)
         self.dist = PairDistance(d, p1, p2, normal)
         self._results = {}
+        self._has_witness = False
         _cross(self.w1, self.x1, tmp)
         for i in range(3):
             vp1[i] = self.vo1[i] + tmp[i]
@@ -190,30 +217,39 @@ cdef class PairCycle:
 
     def result(self, str drift, kin):
         """The PairKinematics with the ``drift`` model's drift (computed once)."""
-        cdef double tx, ty, tz, d, denom, value
         res = self._results.get(drift)
         if res is None:
-            if drift == "witness":
-                value = self.n_acc + self._normal_terms()
-            elif drift == "points":
-                tx = self.dv[0] - self.n[0] * self.rate
-                ty = self.dv[1] - self.n[1] * self.rate
-                tz = self.dv[2] - self.n[2] * self.rate
-                d = self.delta
-                denom = _max(abs(d), _DELTA_FLOOR) * _sign(d)
-                value = self.n_acc + (tx * tx + ty * ty + tz * tz) / denom
-            elif drift == "numeric":
+            res = self._results[drift] = PairKinematics(
+                self.delta, self.dist.normal, self.rate, self.J, self.drift(drift, kin)
+            )
+        return res
+
+    cpdef double drift(self, str drift, kin) except? -1e300:
+        """The ``drift`` model's drift in [m/s^2] (computed once)."""
+        cdef double tx, ty, tz, d, denom, value
+        if drift == "witness":
+            if not self._has_witness:
+                self._witness = self.n_acc + self._normal_terms()
+                self._has_witness = True
+            return self._witness
+        if drift == "points":
+            tx = self.dv[0] - self.n[0] * self.rate
+            ty = self.dv[1] - self.n[1] * self.rate
+            tz = self.dv[2] - self.n[2] * self.rate
+            d = self.delta
+            denom = _max(abs(d), _DELTA_FLOOR) * _sign(d)
+            return self.n_acc + (tx * tx + ty * ty + tz * tz) / denom
+        if drift == "numeric":
+            cached = self._results.get("numeric drift")
+            if cached is None:
                 pair = self.pair
                 if getattr(pair, "_scratch_model", None) is not pair._model:
                     pair._scratch = pair._model.createData()
                     pair._scratch_model = pair._model
-                value = numeric_drift(pair._model, pair._scratch, pair, kin.q, kin.v)
-            else:
-                raise ValueError(f"drift model '{drift}' not in {list(DRIFT_MODELS)}")
-            res = self._results[drift] = PairKinematics(
-                self.delta, self.dist.normal, self.rate, self.J, value
-            )
-        return res
+                cached = self._results["numeric drift"] = numeric_drift(
+                    pair._model, pair._scratch, pair, kin.q, kin.v)
+            return cached
+        raise ValueError(f"drift model '{drift}' not in {list(DRIFT_MODELS)}")
 
     cdef double _normal_terms(self) except? -1e300:
         r"""2 n-dot^T (v_2 - v_1) - delta |n-dot|^2, n-dot from one more query a step ahead.

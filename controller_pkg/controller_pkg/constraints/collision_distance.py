@@ -10,7 +10,7 @@ from controller_pkg.collision import (
     CollisionBodies,
     CollisionPair,
     collision_bodies,
-    pairs_kinematics,
+    pairs_rows,
 )
 from controller_pkg.constraints.bound import Bound
 from controller_pkg.constraints.constraint import (
@@ -117,13 +117,8 @@ class CollisionDistance(ConstraintGeometry):
         m = len(self.pairs)
         J = np.empty((m, robot.nv))
         value, rate, drift = np.empty(m), np.empty(m), np.empty(m)
-        dists = []
-        for k, (pk, dist) in enumerate(
-            pairs_kinematics(self.pairs, robot.model, kin, self.drift_model)
-        ):
-            J[k], value[k], rate[k], drift[k] = pk.J, dist.distance, pk.rate, pk.drift
-            dists.append(dist)
-        self.last_distances = dists
+        self.last_distances = pairs_rows(self.pairs, robot.model, kin, self.drift_model, J,
+                                         value, rate, drift)
         b, bd = self.bound.value(t), self.bound.rate(t)
         return ConstraintRows(
             kind=self.kind, h=value - b, hd=rate - bd, J=J, drift=drift, value=value, bound=b,

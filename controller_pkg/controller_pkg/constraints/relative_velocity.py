@@ -8,7 +8,7 @@ from controller_pkg.collision import (
     DRIFT_MODELS,
     SHAPES,
     CollisionBodies,
-    pairs_kinematics,
+    pairs_rows,
 )
 from controller_pkg.constraints.bound import Bound
 from controller_pkg.constraints.collision_distance import check_drift, make_pairs
@@ -104,10 +104,7 @@ class RelativeVelocity(ConstraintGeometry):
         m = len(self.pairs)
         J = np.empty((m, robot.nv))
         rate, drift = np.empty(m), np.empty(m)
-        for k, (pk, _) in enumerate(
-            pairs_kinematics(self.pairs, robot.model, kin, self.drift_model)
-        ):
-            J[k], rate[k], drift[k] = pk.J, pk.rate, pk.drift
+        pairs_rows(self.pairs, robot.model, kin, self.drift_model, J, np.empty(m), rate, drift)
         if self._reps > 1:
             J, rate, drift = np.vstack([J, J]), np.tile(rate, 2), np.tile(drift, 2)
         s = self._sign
