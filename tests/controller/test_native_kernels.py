@@ -10,6 +10,7 @@ order; the build turns off fused multiply-adds).
 import numpy as np
 import pytest
 
+from controller_pkg.formulations import activation_gains
 from controller_pkg.formulations.odi_rows import (
     MARGIN,
     NEW,
@@ -59,9 +60,32 @@ def test_odi_rows_read_strided_and_read_only_inputs():
     assert not np.shares_memory(got[0], kp0)  # new arrays: the rows of a cycle are kept
 
 
-def cycle_spec(h_d, phi_p, phi_v, a_max, h, hd, drift, row_a_max, moved, active, kp0, kv0,
-               h_on, approach):
-    """AdaptiveGains' per-cycle activation test, reset and rows, in NumPy (its rows() before)."""
+def eq27_spec(h0, hd0, h_d, xi, rate_min, rate_max, a_max, f_p, f_v):
+    """activation_gains (eq. 27 within the budget) in NumPy, as it was before its kernel."""
+    reach = np.abs(hd0) / rate_max
+    regular = h0 > -reach
+    h_eff = np.maximum(h0, reach)
+    slope = np.where(regular, hd0 / np.where(regular & (h_eff > 0.0), h_eff, 1.0), 0.0)
+    r = np.where(regular, np.maximum(-slope, rate_min),
+                 np.maximum(np.maximum(-hd0, 0.0) / h_d, rate_min))
+    r = np.minimum(r, rate_max)
+    s = np.sqrt(1.0 - xi**-2)
+    A, B = f_p * (1.0 - s) * h0, -2.0 * f_v * hd0
+    over = (B * r - A * r * r) > a_max * (1.0 + s)
+    C = np.where(over, a_max, 0.0) * (1.0 + s)
+    den = B + np.sqrt(np.maximum(B * B - 4.0 * A * C, 0.0))
+    budget = np.divide(2.0 * C, den, out=np.zeros_like(den), where=over & (den > 0.0))
+    r = np.where(over, budget, r)
+    kv = 2.0 * r / (1.0 + s)
+    return (kv / (2.0 * xi)) ** 2, kv
+
+
+CYCLE = {"h_d": 0.04, "phi_p": 12.5, "phi_v": 7.0, "xi": 1.2, "rate_min": 5.0, "rate_max": 200.0}
+
+
+def cycle_spec(a_max, h, hd, hd0, drift, row_a_max, moved, active, kp0, kv0, h_on, approach):
+    """AdaptiveGains' per-cycle rule, latch, reset and rows, in NumPy (its rows() before)."""
+    h_d, phi_p, phi_v = CYCLE["h_d"], CYCLE["phi_p"], CYCLE["phi_v"]
     m = h.size
     a = np.broadcast_to(a_max if row_a_max is None else np.minimum(row_a_max, a_max), (m,))
     moved = np.zeros(m, dtype=bool) if moved is None else moved
@@ -70,8 +94,13 @@ def cycle_spec(h_d, phi_p, phi_v, a_max, h, hd, drift, row_a_max, moved, active,
     new = inside & (~active | moved) | inside & approach & (hd >= 0.0)
     out = ~inside
     kp0, kv0, h_on, approach = kp0.copy(), kv0.copy(), h_on.copy(), approach.copy()
-    kp0[out], kv0[out], h_on[out], approach[out] = 0.0, 0.0, h_d, False
     depth = np.maximum(h_d - h, 0.0)
+    d = depth[new]
+    kp0[new], kv0[new] = eq27_spec(h[new], hd0[new], h_d, CYCLE["xi"], CYCLE["rate_min"],
+                                   CYCLE["rate_max"], a[new], 1.0 + phi_p * d, 1.0 + phi_v * d)
+    h_on[new] = np.maximum(h[new], h_d)
+    approach[new] = moved[new] & (hd0[new] < 0.0)
+    kp0[out], kv0[out], h_on[out], approach[out] = 0.0, 0.0, h_d, False
     rows = spec(kp0, kv0, phi_p, phi_v, depth, h, hd, drift, inside)
     return inside, new, margin, (active & out).sum(), kp0, kv0, h_on, approach, depth, rows
 
@@ -91,22 +120,23 @@ def random_latched(rng, m, h_d):
 @pytest.mark.parametrize("with_moved", [False, True])
 def test_adaptive_cycle_is_the_numpy_rule_bit_for_bit(a_max, with_rows, with_moved):
     rng = np.random.default_rng(7)
-    h_d, phi_p, phi_v = 0.04, 12.5, 7.0
+    c = CYCLE
     for m in (1, 3, 32, 100):
         for _ in range(20):
-            h, hd, drift, active, kp0, kv0, h_on, approach = random_latched(rng, m, h_d)
+            h, hd, drift, active, kp0, kv0, h_on, approach = random_latched(rng, m, c["h_d"])
             row_a_max = rng.uniform(0.0, 6.0, m) if with_rows else None
             if with_rows:
                 row_a_max[rng.random(m) < 0.1] = np.nan
             moved = rng.random(m) < 0.2 if with_moved else None
-            want = cycle_spec(h_d, phi_p, phi_v, a_max, h, hd, drift, row_a_max, moved, active,
-                              kp0, kv0, h_on, approach)
+            hd0 = np.minimum(hd, rng.normal(0, 0.3, m)) if with_moved else hd
+            want = cycle_spec(a_max, h, hd, hd0, drift, row_a_max, moved, active, kp0, kv0,
+                              h_on, approach)
             state = [active.copy(), kp0.copy(), kv0.copy(), h_on.copy(), approach.copy(),
                      np.empty(m), np.empty(m, dtype=np.uint8)]
             n_inside, n_new, n_left, rows = adaptive_cycle(
-                h_d, phi_p, phi_v, a_max, h, hd, drift, row_a_max,
-                None if moved is None else moved.view(np.uint8), state[0].view(np.uint8),
-                *state[1:4], state[4].view(np.uint8), *state[5:])
+                c["h_d"], c["phi_p"], c["phi_v"], a_max, c["xi"], c["rate_min"], c["rate_max"],
+                h, hd, hd0, drift, row_a_max, None if moved is None else moved.view(np.uint8),
+                state[0].view(np.uint8), *state[1:4], state[4].view(np.uint8), *state[5:])
             inside, new, margin, left, *latched, depth, rows_want = want
             np.testing.assert_array_equal(state[0], inside)
             np.testing.assert_array_equal((state[6] & NEW) > 0, new)
@@ -114,11 +144,29 @@ def test_adaptive_cycle_is_the_numpy_rule_bit_for_bit(a_max, with_rows, with_mov
             assert (n_inside, n_new, n_left) == (inside.sum(), new.sum(), left)
             for got, ref in zip(state[1:6], [*latched, depth], strict=True):
                 np.testing.assert_array_equal(got, ref)
-            if n_inside and not n_new:
+            if n_inside:
                 for got, ref in zip(rows, rows_want, strict=True):
                     np.testing.assert_array_equal(got, ref)
             else:
-                assert rows is None  # the caller latches (or has nothing to emit)
+                assert rows is None  # nothing to emit: the caller's idle rows
+
+
+def test_activation_gains_are_the_numpy_formula_bit_for_bit():
+    """Regular, on-the-bound and violated latch states, with and without a binding budget."""
+    rng = np.random.default_rng(9)
+    k = 4000
+    h0 = np.concatenate([rng.uniform(-0.05, 0.08, k), np.zeros(50), rng.uniform(0, 1e-4, 50)])
+    hd0 = rng.normal(0.0, 0.5, h0.size)
+    a_max = np.where(rng.random(h0.size) < 0.5, np.inf, rng.uniform(0.1, 10.0, h0.size))
+    d = np.maximum(0.04 - h0, 0.0)
+    f = (1.0 + 12.5 * d, 1.0 + 7.0 * d)
+    for xi in (1.0, 1.2, 3.0):
+        got = activation_gains(h0, hd0, 0.04, xi, 5.0, 200.0, a_max, f)
+        want = eq27_spec(h0, hd0, 0.04, xi, 5.0, 200.0, a_max, *f)
+        for a, b in zip(got, want, strict=True):
+            np.testing.assert_array_equal(a, b)
+    kp, kv = activation_gains(0.03, -0.2, 0.04, 1.2, 5.0)  # scalars keep their shape
+    assert np.shape(kp) == np.shape(kv) == ()
 
 
 def damper_spec(kp, kv, h_d, always, h, hd, drift):

@@ -19,8 +19,8 @@ from controller_pkg.formulations.formulation import (
 )
 from controller_pkg.formulations.odi_rows import (
     MARGIN,
-    NEW,
     adaptive_cycle,
+    eq27_gains,
     nonlinear_odi_rows,
 )
 
@@ -98,29 +98,11 @@ def activation_gains(
     Returns:
         (Kp in [1/s^2], Kv in [1/s]), each of shape (k,).
     """
-    h0 = np.asarray(h0, dtype=float)
-    hd0 = np.asarray(hd0, dtype=float)
-    reach = np.abs(hd0) / rate_max  # travel within one sampling pole: "on the bound"
-    regular = h0 > -reach
-    h_eff = np.maximum(h0, reach)
-    slope = np.where(regular, hd0 / np.where(regular & (h_eff > 0.0), h_eff, 1.0), 0.0)
-    r = np.where(regular, np.maximum(-slope, rate_min),
-                 np.maximum(np.maximum(-hd0, 0.0) / h_d, rate_min))
-    r = np.minimum(r, rate_max)
-    s = np.sqrt(1.0 - xi**-2)
-    a_max = np.broadcast_to(np.asarray(a_max, dtype=float), h0.shape)
-    if np.isfinite(a_max).any():  # a(r) (1 + s) = B r - A r^2
-        f_p, f_v = factors
-        A, B = f_p * (1.0 - s) * h0, -2.0 * f_v * hd0
-        over = (B * r - A * r * r) > a_max * (1.0 + s)  # the rule's gains ask too much
-        if over.any():
-            C = np.where(over, a_max, 0.0) * (1.0 + s)
-            den = B + np.sqrt(np.maximum(B * B - 4.0 * A * C, 0.0))  # 0 only where C = 0
-            budget = np.divide(2.0 * C, den, out=np.zeros_like(den), where=over & (den > 0.0))
-            r = np.where(over, budget, r)
-    kv = 2.0 * r / (1.0 + s)
-    kp = (kv / (2.0 * xi)) ** 2
-    return kp, kv
+    rows = [np.asarray(x, dtype=float) for x in np.broadcast_arrays(
+        h0, hd0, a_max, *factors)]
+    kp, kv = eq27_gains(*(x.ravel() for x in rows[:2]), h_d, xi, rate_min, rate_max,
+                        *(x.ravel() for x in rows[2:]))
+    return kp.reshape(rows[0].shape), kv.reshape(rows[0].shape)
 
 
 def entry_gains(v: np.ndarray, h_d: float, rate_min: float, rate_max: float = np.inf,
@@ -482,62 +464,53 @@ class AdaptiveGains(Formulation):
         else:
             moved = bound_events(c.bound, c.bound_rate, self._bound, self._bound_rate, dt)
         self._bound, self._bound_rate = _kept(c.bound), _kept(c.bound_rate)
-        n_inside, n_new, n_left, odi = adaptive_cycle(
-            self.h_d, self.phi_p, self.phi_v, self.a_max, h, hd, c.drift, c.a_max,
-            None if moved is None else moved.view(np.uint8), *self._latched)
-        if odi is not None and not self.binding_entry:  # the usual cycle: nothing to latch
-            kp, kv, lower = odi
-            return FormulationRows(active=self._active.copy(), lower=lower, kp=kp, kv=kv)
-        if n_inside == 0 and not self.binding_entry:  # far from the bounds (reset by the cycle)
+        # a bound event latches at least the approach the bound imposes (class docstring)
+        hd0 = hd if moved is None or not moved.any() else np.where(
+            moved, np.minimum(hd, c.bound_hd), hd)
+        *_, odi = adaptive_cycle(
+            self.h_d, self.phi_p, self.phi_v, self.a_max, self.xi, self.rate_min, 1.0 / dt,
+            h, hd, hd0, c.drift, c.a_max, None if moved is None else moved.view(np.uint8),
+            *self._latched)
+        if self.binding_entry:
+            return self._binding_entry(c, dt, moved, hd0, odi)
+        if odi is None:  # far from the bounds (the cycle reset the rows)
             return idle_rows(m)
-        return self._latch(c, dt, moved, n_new)
+        kp, kv, lower = odi
+        return FormulationRows(active=self._active.copy(), lower=lower, kp=kp, kv=kv)
 
-    def _latch(self, c: ConstraintRows, dt: float, moved: np.ndarray | None,
-               n_new: int) -> FormulationRows:
-        """The rows of a cycle in which some row latches its gains (or may enter, binding).
+    def _binding_entry(self, c: ConstraintRows, dt: float, moved: np.ndarray | None,
+                       hd0: np.ndarray, odi) -> FormulationRows:
+        """The rows of a cycle with the binding entry on (class docstring).
 
-        :func:`adaptive_cycle` has written which rows are inside (``_active``), which need a
-        latch (``_status``, NEW) and reset the rows outside.
+        Rows approaching from above the margin whose entry gains bind enter with them.
+
+        :func:`adaptive_cycle` has run the margin rule (``_active``, ``_status``, the rows
+        ``odi``); the rows entering here replace what it did for them.
         """
         m = c.h.size
         h, hd = c.h, c.hd
-        moved = np.zeros(m, dtype=bool) if moved is None else moved
         inside = self._active  # in place: the latched state
-        status = self._status
         a_max = np.broadcast_to(self.a_max if c.a_max is None else
                                 np.minimum(c.a_max, self.a_max), (m,))
-        entering = np.zeros(m, dtype=bool)
-        approaching = (hd < 0.0) & ((status & MARGIN) == 0)
-        idx = np.flatnonzero(approaching) if self.binding_entry else ()
+        idx = np.flatnonzero((hd < 0.0) & ((self._status & MARGIN) == 0))
         if len(idx):  # the highest entry any gains give: h_c = 2 v / r, r >= rate_min's or
             v = -hd[idx]  # the budget's (entry_gains)
             budget = np.divide(v * v, a_max[idx], out=np.full(v.size, np.inf),
                                where=a_max[idx] > 0.0)
             idx = idx[h[idx] <= np.maximum(2.0 * v / self.rate_min, budget)]
-        if len(idx):  # binding entry from above the margin (class docstring)
+        if len(idx):
             kp_e, kv_e = entry_gains(-hd[idx], self.h_d, self.rate_min, 1.0 / dt, a_max[idx])
             binding = -kv_e * hd[idx] - kp_e * h[idx] >= 0.0
             idx, kp_e, kv_e = idx[binding], kp_e[binding], kv_e[binding]
-            entering[idx] = True
-            inside |= entering
-        if not n_new and not entering.any():
-            if not inside.any():
+        if not len(idx):
+            if odi is None:
                 return idle_rows(m)
-            return self._rows(c, inside)
-        depth = self._depth
-        new = (status & NEW).astype(bool) | entering
-        latch = new & ~entering  # (the entering rows' gains are the entry's, above)
-        # a bound event latches at least the approach the bound imposes (class docstring)
-        hd0 = np.where(moved, np.minimum(hd, c.bound_hd), hd) if moved.any() else hd
-        d = depth[latch]
-        self._kp0[latch], self._kv0[latch] = activation_gains(
-            h[latch], hd0[latch], self.h_d, self.xi, self.rate_min, 1.0 / dt,
-            a_max[latch], (1.0 + self.phi_p * d, 1.0 + self.phi_v * d),
-        )
-        if entering.any():
-            self._kp0[idx], self._kv0[idx] = kp_e, kv_e
-        self._h_on[new] = np.maximum(h[new], self.h_d)
-        self._approach[new] = moved[new] & (hd0[new] < 0.0)
+            kp, kv, lower = odi
+            return FormulationRows(active=inside.copy(), lower=lower, kp=kp, kv=kv)
+        inside[idx] = True
+        self._kp0[idx], self._kv0[idx] = kp_e, kv_e
+        self._h_on[idx] = np.maximum(h[idx], self.h_d)
+        self._approach[idx] = False if moved is None else moved[idx] & (hd0[idx] < 0.0)
         return self._rows(c, inside)
 
     def _rows(self, c: ConstraintRows, inside: np.ndarray) -> FormulationRows:

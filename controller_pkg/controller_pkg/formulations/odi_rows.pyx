@@ -9,17 +9,17 @@ order of the formula (the build turns off fused multiply-adds, so it rounds as N
 element-wise operations do).
 
 :func:`adaptive_cycle` is the per-cycle pass of :class:`AdaptiveGains`: which rows are inside
-its activation region given the latched arrays, which need a latch decision, and the rows of
-the cycle when none does. What to latch (eq. 27, the binding entry, bound events) is decided
-in ``adaptive_gains.py``.
+its activation region given the latched arrays, eq. 27's gains of the rows that latch, and the
+rows. What a latch reads (the bound events, the approach they impose) and the binding entry
+are decided in ``adaptive_gains.py``.
 """
 
 from libc.math cimport INFINITY, sqrt
 
 import numpy as np
 
-#: :func:`adaptive_cycle`'s status bits: the row needs a latch this cycle (it entered, its
-#: bound moved, or it caught up with a bound that moved into it) ...
+#: :func:`adaptive_cycle`'s status bits: the row latched this cycle (it entered, its bound
+#: moved, or it caught up with a bound that moved into it) ...
 NEW = 1
 #: ... it is inside by the margin or its hysteresis (not by the budget's early rule alone)
 MARGIN = 2
@@ -60,83 +60,6 @@ def nonlinear_odi_rows(const double[:] kp0, const double[:] kv0, double phi_p, d
     return kp_out, kv_out, lower_out
 
 
-def adaptive_cycle(double h_d, double phi_p, double phi_v, double a_max,
-                   const double[:] h, const double[:] hd, const double[:] drift,
-                   const double[:] row_a_max, const unsigned char[:] moved,
-                   unsigned char[::1] active, double[::1] kp0, double[::1] kv0,
-                   double[::1] h_on, unsigned char[::1] approach, double[::1] depth,
-                   unsigned char[::1] status):
-    r"""One cycle of :class:`AdaptiveGains`' POSITION rows on its latched arrays, in place.
-
-    A row is inside when :math:`h \leq h_d`, or active and :math:`h \leq h_{on}` (its
-    activation height), or approaching with :math:`\dot h^2 \geq a_{max} h` (the budget's
-    early activation); ``active`` becomes that. A row inside needs a latch (``NEW``) when it
-    was not active, its bound moved, or it approached a moving bound and now has
-    :math:`\dot h \geq 0`. Rows outside are reset (gains 0, ``h_on = h_d``, no approach).
-
-    Args:
-        h_d: activation margin, > 0.
-        phi_p: spring density in [1/unit].
-        phi_v: damper density in [1/unit].
-        a_max: the formulation's budget in [unit/s^2] (inf: none).
-        h: constraint values, shape (m,).
-        hd: their rates, shape (m,).
-        drift: the rows' drift, shape (m,).
-        row_a_max: the robot's figure per row, shape (m,), or None; the budget is the smaller.
-        moved: 1 where the bound had an event this cycle, shape (m,), or None (none).
-        active: the rows active last cycle (uint8), shape (m,); written: this cycle's.
-        kp0: latched Kp per row; written: 0 outside.
-        kv0: latched Kv per row; written: 0 outside.
-        h_on: activation height per row; written: h_d outside.
-        approach: 1 where the latch followed a bound moving in (uint8); written: 0 outside.
-        depth: written: the depth below the margin, max(h_d - h, 0), shape (m,).
-        status: written: the ``NEW`` and ``MARGIN`` bits per row, shape (m,).
-
-    Returns:
-        (rows inside, rows needing a latch, rows left, (Kp, Kv, lower) or None): the rows,
-        new arrays of shape (m,), when some row is inside and none needs a latch.
-    """
-    cdef Py_ssize_t i, m = h.shape[0]
-    cdef Py_ssize_t n_inside = 0, n_new = 0, n_left = 0
-    cdef bint was, inside, margin
-    cdef double a, d, hi, hdi
-    cdef bint has_rows = row_a_max is not None, has_moved = moved is not None
-    for i in range(m):
-        hi, hdi, was = h[i], hd[i], active[i]
-        margin = hi <= h_d or (was and hi <= h_on[i])
-        inside = margin
-        if not inside and hdi < 0.0:
-            a = a_max
-            if has_rows:  # np.minimum: NaN wins
-                a = row_a_max[i]
-                if a != a or a_max != a_max:
-                    a = a + a_max
-                elif a_max < a:
-                    a = a_max
-            inside = hdi * hdi >= a * hi
-        d = h_d - hi
-        depth[i] = 0.0 if d < 0.0 else d  # np.maximum(., 0): NaN stays
-        status[i] = MARGIN if margin else 0
-        if inside:
-            n_inside += 1
-            if not was or (has_moved and moved[i]) or (approach[i] and hdi >= 0.0):
-                status[i] |= NEW
-                n_new += 1
-        else:
-            n_left += was
-            kp0[i], kv0[i], h_on[i], approach[i] = 0.0, 0.0, h_d, 0
-        active[i] = inside
-    if n_inside == 0 or n_new:
-        return n_inside, n_new, n_left, None
-    kp_out, kv_out, lower_out = np.empty(m), np.empty(m), np.empty(m)
-    cdef double[::1] kp = kp_out
-    cdef double[::1] kv = kv_out
-    cdef double[::1] lower = lower_out
-    for i in range(m):
-        _odi_row(i, kp0, kv0, phi_p, phi_v, depth[i], h, hd, drift, active[i], kp, kv, lower)
-    return n_inside, n_new, n_left, (kp_out, kv_out, lower_out)
-
-
 cdef inline double _np_max(double a, double b) noexcept nogil:
     """np.maximum: NaN wins."""
     if a != a or b != b:
@@ -149,6 +72,128 @@ cdef inline double _np_min(double a, double b) noexcept nogil:
     if a != a or b != b:
         return a + b
     return a if a <= b else b
+
+
+cdef inline void _eq27(double h0, double hd0, double h_d, double xi, double s,
+                       double rate_min, double rate_max, double a_max, double f_p, double f_v,
+                       double* kp, double* kv) noexcept nogil:
+    """:func:`activation_gains` of one row (its docstring has the equations), into kp, kv."""
+    cdef double reach = abs(hd0) / rate_max  # travel within one sampling pole: "on the bound"
+    cdef bint regular = h0 > -reach
+    cdef double h_eff = _np_max(h0, reach)
+    cdef double r, A, B, C, den
+    if regular:
+        r = _np_max(-(hd0 / (h_eff if h_eff > 0.0 else 1.0)), rate_min)
+    else:
+        r = _np_max(_np_max(-hd0, 0.0) / h_d, rate_min)
+    r = _np_min(r, rate_max)
+    A, B = f_p * (1.0 - s) * h0, -2.0 * f_v * hd0  # a(r) (1 + s) = B r - A r^2
+    if B * r - A * r * r > a_max * (1.0 + s):  # the rule's gains ask too much
+        C = a_max * (1.0 + s)
+        den = B + sqrt(_np_max(B * B - 4.0 * A * C, 0.0))
+        r = 2.0 * C / den if den > 0.0 else 0.0
+    kv[0] = 2.0 * r / (1.0 + s)
+    kp[0] = (kv[0] / (2.0 * xi)) * (kv[0] / (2.0 * xi))
+
+
+def eq27_gains(const double[:] h0, const double[:] hd0, double h_d, double xi,
+               double rate_min, double rate_max, const double[:] a_max, const double[:] f_p,
+               const double[:] f_v):
+    """(Kp, Kv) of :func:`activation_gains` on rows of shape (k,) (every argument per row)."""
+    cdef Py_ssize_t i, k = h0.shape[0]
+    kp_out, kv_out = np.empty(k), np.empty(k)
+    cdef double[::1] kp = kp_out
+    cdef double[::1] kv = kv_out
+    cdef double s = sqrt(1.0 - xi ** -2)
+    for i in range(k):
+        _eq27(h0[i], hd0[i], h_d, xi, s, rate_min, rate_max, a_max[i], f_p[i], f_v[i],
+              &kp[i], &kv[i])
+    return kp_out, kv_out
+
+
+def adaptive_cycle(double h_d, double phi_p, double phi_v, double a_max, double xi,
+                   double rate_min, double rate_max, const double[:] h, const double[:] hd,
+                   const double[:] hd0, const double[:] drift, const double[:] row_a_max,
+                   const unsigned char[:] moved, unsigned char[::1] active, double[::1] kp0,
+                   double[::1] kv0, double[::1] h_on, unsigned char[::1] approach,
+                   double[::1] depth, unsigned char[::1] status):
+    r"""One cycle of :class:`AdaptiveGains`' POSITION rows on its latched arrays, in place.
+
+    A row is inside when :math:`h \leq h_d`, or active and :math:`h \leq h_{on}` (its
+    activation height), or approaching with :math:`\dot h^2 \geq a_{max} h` (the budget's
+    early activation); ``active`` becomes that. A row inside latches (``NEW``) when it was not
+    active, its bound moved, or it approached a moving bound and now has :math:`\dot h \geq 0`:
+    eq. 27's gains at (h, hd0) within its budget (:func:`activation_gains`), h_on = max(h, h_d),
+    ``approach`` where its bound moved and hd0 < 0. Rows outside are reset (gains 0,
+    ``h_on = h_d``, no approach).
+
+    Args:
+        h_d: activation margin, > 0.
+        phi_p: spring density in [1/unit].
+        phi_v: damper density in [1/unit].
+        a_max: the formulation's budget in [unit/s^2] (inf: none).
+        xi: damping coefficient, >= 1.
+        rate_min: smallest slope in [1/s].
+        rate_max: largest slope in [1/s] (1/dt).
+        h: constraint values, shape (m,).
+        hd: their rates, shape (m,).
+        hd0: the approach a latch reads (hd, or what a bound event imposes), shape (m,).
+        drift: the rows' drift, shape (m,).
+        row_a_max: the robot's figure per row, shape (m,), or None; the budget is the smaller.
+        moved: 1 where the bound had an event this cycle, shape (m,), or None (none).
+        active: the rows active last cycle (uint8), shape (m,); written: this cycle's.
+        kp0: latched Kp per row; written.
+        kv0: latched Kv per row; written.
+        h_on: activation height per row; written.
+        approach: 1 where the latch followed a bound moving in (uint8); written.
+        depth: written: the depth below the margin, max(h_d - h, 0), shape (m,).
+        status: written: the ``NEW`` and ``MARGIN`` bits per row, shape (m,).
+
+    Returns:
+        (rows inside, rows latched, rows left, (Kp, Kv, lower) or None): the rows, new arrays
+        of shape (m,), when some row is inside.
+    """
+    cdef Py_ssize_t i, m = h.shape[0]
+    cdef Py_ssize_t n_inside = 0, n_new = 0, n_left = 0
+    cdef bint was, inside, margin, ev
+    cdef double a, d, hi, hdi
+    cdef double s = sqrt(1.0 - xi ** -2)
+    cdef bint has_rows = row_a_max is not None, has_moved = moved is not None
+    for i in range(m):
+        hi, hdi, was = h[i], hd[i], active[i]
+        ev = has_moved and moved[i]
+        a = a_max
+        if has_rows:
+            a = _np_min(row_a_max[i], a_max)
+        margin = hi <= h_d or (was and hi <= h_on[i])
+        inside = margin
+        if not inside and hdi < 0.0:
+            inside = hdi * hdi >= a * hi
+        d = h_d - hi
+        d = depth[i] = 0.0 if d < 0.0 else d  # np.maximum(., 0): NaN stays
+        status[i] = MARGIN if margin else 0
+        if inside:
+            n_inside += 1
+            if not was or ev or (approach[i] and hdi >= 0.0):
+                status[i] |= NEW
+                n_new += 1
+                _eq27(hi, hd0[i], h_d, xi, s, rate_min, rate_max, a, 1.0 + phi_p * d,
+                      1.0 + phi_v * d, &kp0[i], &kv0[i])
+                h_on[i] = _np_max(hi, h_d)
+                approach[i] = ev and hd0[i] < 0.0
+        else:
+            n_left += was
+            kp0[i], kv0[i], h_on[i], approach[i] = 0.0, 0.0, h_d, 0
+        active[i] = inside
+    if n_inside == 0:
+        return n_inside, n_new, n_left, None
+    kp_out, kv_out, lower_out = np.empty(m), np.empty(m), np.empty(m)
+    cdef double[::1] kp = kp_out
+    cdef double[::1] kv = kv_out
+    cdef double[::1] lower = lower_out
+    for i in range(m):
+        _odi_row(i, kp0, kv0, phi_p, phi_v, depth[i], h, hd, drift, active[i], kp, kv, lower)
+    return n_inside, n_new, n_left, (kp_out, kv_out, lower_out)
 
 
 def damper_rows(double kp, double kv, double h_d, bint always, const double[:] h,
