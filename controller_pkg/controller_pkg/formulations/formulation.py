@@ -6,8 +6,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller_pkg.constraints.constraint import ConstraintRows
+from controller_pkg.fast_init import fast_init
 
 
+@fast_init
 @dataclass(frozen=True)
 class FormulationRows:
     r"""QP rows emitted by a formulation for one constraint, one entry per geometry row.
