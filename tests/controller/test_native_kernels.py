@@ -10,7 +10,7 @@ order; the build turns off fused multiply-adds).
 import numpy as np
 import pytest
 
-from controller_pkg.formulations import activation_gains
+from controller_pkg.formulations import activation_gains, entry_gains
 from controller_pkg.formulations.odi_rows import (
     MARGIN,
     NEW,
@@ -80,24 +80,44 @@ def eq27_spec(h0, hd0, h_d, xi, rate_min, rate_max, a_max, f_p, f_v):
     return (kv / (2.0 * xi)) ** 2, kv
 
 
+def entry_spec(v, h_d, rate_min, rate_max, a_max):
+    """entry_gains (the binding entry's double pole within the budget) in NumPy."""
+    r = np.minimum(np.maximum(v / h_d, rate_min), rate_max)
+    r = np.minimum(r, np.divide(2.0 * a_max, v))
+    return r * r, 2.0 * r
+
+
 CYCLE = {"h_d": 0.04, "phi_p": 12.5, "phi_v": 7.0, "xi": 1.2, "rate_min": 5.0, "rate_max": 200.0}
 
 
-def cycle_spec(a_max, h, hd, hd0, drift, row_a_max, moved, active, kp0, kv0, h_on, approach):
+def cycle_spec(binding, a_max, h, hd, hd0, drift, row_a_max, moved, active, kp0, kv0, h_on,
+               approach):
     """AdaptiveGains' per-cycle rule, latch, reset and rows, in NumPy (its rows() before)."""
     h_d, phi_p, phi_v = CYCLE["h_d"], CYCLE["phi_p"], CYCLE["phi_v"]
     m = h.size
     a = np.broadcast_to(a_max if row_a_max is None else np.minimum(row_a_max, a_max), (m,))
     moved = np.zeros(m, dtype=bool) if moved is None else moved
     margin = (h <= h_d) | (active & (h <= h_on))
-    inside = margin | ((hd < 0.0) & ~margin & (hd * hd >= a * h))
-    new = inside & (~active | moved) | inside & approach & (hd >= 0.0)
+    entering = np.zeros(m, dtype=bool)
+    idx = np.flatnonzero((hd < 0.0) & ~margin) if binding else np.zeros(0, dtype=int)
+    v = -hd[idx]
+    budget = np.divide(v * v, a[idx], out=np.full(v.size, np.inf), where=a[idx] > 0.0)
+    idx = idx[h[idx] <= np.maximum(2.0 * v / CYCLE["rate_min"], budget)]
+    kp_e, kv_e = entry_spec(-hd[idx], h_d, CYCLE["rate_min"], CYCLE["rate_max"], a[idx])
+    binds = -kv_e * hd[idx] - kp_e * h[idx] >= 0.0
+    idx, kp_e, kv_e = idx[binds], kp_e[binds], kv_e[binds]
+    entering[idx] = True
+    inside = margin | entering | ((hd < 0.0) & ~margin & (hd * hd >= a * h))
+    new = inside & (~active | moved) | inside & approach & (hd >= 0.0) | entering
     out = ~inside
     kp0, kv0, h_on, approach = kp0.copy(), kv0.copy(), h_on.copy(), approach.copy()
     depth = np.maximum(h_d - h, 0.0)
-    d = depth[new]
-    kp0[new], kv0[new] = eq27_spec(h[new], hd0[new], h_d, CYCLE["xi"], CYCLE["rate_min"],
-                                   CYCLE["rate_max"], a[new], 1.0 + phi_p * d, 1.0 + phi_v * d)
+    latch = new & ~entering
+    d = depth[latch]
+    kp0[latch], kv0[latch] = eq27_spec(h[latch], hd0[latch], h_d, CYCLE["xi"],
+                                       CYCLE["rate_min"], CYCLE["rate_max"], a[latch],
+                                       1.0 + phi_p * d, 1.0 + phi_v * d)
+    kp0[idx], kv0[idx] = kp_e, kv_e
     h_on[new] = np.maximum(h[new], h_d)
     approach[new] = moved[new] & (hd0[new] < 0.0)
     kp0[out], kv0[out], h_on[out], approach[out] = 0.0, 0.0, h_d, False
@@ -118,7 +138,8 @@ def random_latched(rng, m, h_d):
 @pytest.mark.parametrize("a_max", [np.inf, 3.0])
 @pytest.mark.parametrize("with_rows", [False, True])
 @pytest.mark.parametrize("with_moved", [False, True])
-def test_adaptive_cycle_is_the_numpy_rule_bit_for_bit(a_max, with_rows, with_moved):
+@pytest.mark.parametrize("binding", [False, True])
+def test_adaptive_cycle_is_the_numpy_rule_bit_for_bit(a_max, with_rows, with_moved, binding):
     rng = np.random.default_rng(7)
     c = CYCLE
     for m in (1, 3, 32, 100):
@@ -129,14 +150,15 @@ def test_adaptive_cycle_is_the_numpy_rule_bit_for_bit(a_max, with_rows, with_mov
                 row_a_max[rng.random(m) < 0.1] = np.nan
             moved = rng.random(m) < 0.2 if with_moved else None
             hd0 = np.minimum(hd, rng.normal(0, 0.3, m)) if with_moved else hd
-            want = cycle_spec(a_max, h, hd, hd0, drift, row_a_max, moved, active, kp0, kv0,
-                              h_on, approach)
+            want = cycle_spec(binding, a_max, h, hd, hd0, drift, row_a_max, moved, active,
+                              kp0, kv0, h_on, approach)
             state = [active.copy(), kp0.copy(), kv0.copy(), h_on.copy(), approach.copy(),
                      np.empty(m), np.empty(m, dtype=np.uint8)]
             n_inside, n_new, n_left, rows = adaptive_cycle(
                 c["h_d"], c["phi_p"], c["phi_v"], a_max, c["xi"], c["rate_min"], c["rate_max"],
-                h, hd, hd0, drift, row_a_max, None if moved is None else moved.view(np.uint8),
-                state[0].view(np.uint8), *state[1:4], state[4].view(np.uint8), *state[5:])
+                binding, h, hd, hd0, drift, row_a_max,
+                None if moved is None else moved.view(np.uint8), state[0].view(np.uint8),
+                *state[1:4], state[4].view(np.uint8), *state[5:])
             inside, new, margin, left, *latched, depth, rows_want = want
             np.testing.assert_array_equal(state[0], inside)
             np.testing.assert_array_equal((state[6] & NEW) > 0, new)
@@ -167,6 +189,10 @@ def test_activation_gains_are_the_numpy_formula_bit_for_bit():
             np.testing.assert_array_equal(a, b)
     kp, kv = activation_gains(0.03, -0.2, 0.04, 1.2, 5.0)  # scalars keep their shape
     assert np.shape(kp) == np.shape(kv) == ()
+    v = np.abs(hd0) + 1e-3
+    for a, b in zip(entry_gains(v, 0.04, 5.0, 200.0, a_max),
+                    entry_spec(v, 0.04, 5.0, 200.0, a_max), strict=True):
+        np.testing.assert_array_equal(a, b)
 
 
 def damper_spec(kp, kv, h_d, always, h, hd, drift):

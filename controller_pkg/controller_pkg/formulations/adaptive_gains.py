@@ -17,12 +17,7 @@ from controller_pkg.formulations.formulation import (
     idle_rows,
     velocity_rows,
 )
-from controller_pkg.formulations.odi_rows import (
-    MARGIN,
-    adaptive_cycle,
-    eq27_gains,
-    nonlinear_odi_rows,
-)
+from controller_pkg.formulations.odi_rows import adaptive_cycle, entry_rows, eq27_gains
 
 
 def activation_gains(
@@ -125,10 +120,9 @@ def entry_gains(v: np.ndarray, h_d: float, rate_min: float, rate_max: float = np
     Returns:
         (Kp in [1/s^2], Kv in [1/s]), each of shape (k,).
     """
-    v = np.asarray(v, dtype=float)
-    r = np.minimum(np.maximum(v / h_d, rate_min), rate_max)
-    r = np.minimum(r, np.divide(2.0 * np.asarray(a_max, dtype=float), v))
-    return r * r, 2.0 * r
+    v, a_max = (np.asarray(x, dtype=float) for x in np.broadcast_arrays(v, a_max))
+    kp, kv = entry_rows(v.ravel(), h_d, rate_min, rate_max, a_max.ravel())
+    return kp.reshape(v.shape), kv.reshape(v.shape)
 
 
 #: The activation rules (class docstring): the geometry's own, the binding entry, or the
@@ -469,53 +463,9 @@ class AdaptiveGains(Formulation):
             moved, np.minimum(hd, c.bound_hd), hd)
         *_, odi = adaptive_cycle(
             self.h_d, self.phi_p, self.phi_v, self.a_max, self.xi, self.rate_min, 1.0 / dt,
-            h, hd, hd0, c.drift, c.a_max, None if moved is None else moved.view(np.uint8),
-            *self._latched)
-        if self.binding_entry:
-            return self._binding_entry(c, dt, moved, hd0, odi)
+            self.binding_entry, h, hd, hd0, c.drift, c.a_max,
+            None if moved is None else moved.view(np.uint8), *self._latched)
         if odi is None:  # far from the bounds (the cycle reset the rows)
             return idle_rows(m)
         kp, kv, lower = odi
         return FormulationRows(active=self._active.copy(), lower=lower, kp=kp, kv=kv)
-
-    def _binding_entry(self, c: ConstraintRows, dt: float, moved: np.ndarray | None,
-                       hd0: np.ndarray, odi) -> FormulationRows:
-        """The rows of a cycle with the binding entry on (class docstring).
-
-        Rows approaching from above the margin whose entry gains bind enter with them.
-
-        :func:`adaptive_cycle` has run the margin rule (``_active``, ``_status``, the rows
-        ``odi``); the rows entering here replace what it did for them.
-        """
-        m = c.h.size
-        h, hd = c.h, c.hd
-        inside = self._active  # in place: the latched state
-        a_max = np.broadcast_to(self.a_max if c.a_max is None else
-                                np.minimum(c.a_max, self.a_max), (m,))
-        idx = np.flatnonzero((hd < 0.0) & ((self._status & MARGIN) == 0))
-        if len(idx):  # the highest entry any gains give: h_c = 2 v / r, r >= rate_min's or
-            v = -hd[idx]  # the budget's (entry_gains)
-            budget = np.divide(v * v, a_max[idx], out=np.full(v.size, np.inf),
-                               where=a_max[idx] > 0.0)
-            idx = idx[h[idx] <= np.maximum(2.0 * v / self.rate_min, budget)]
-        if len(idx):
-            kp_e, kv_e = entry_gains(-hd[idx], self.h_d, self.rate_min, 1.0 / dt, a_max[idx])
-            binding = -kv_e * hd[idx] - kp_e * h[idx] >= 0.0
-            idx, kp_e, kv_e = idx[binding], kp_e[binding], kv_e[binding]
-        if not len(idx):
-            if odi is None:
-                return idle_rows(m)
-            kp, kv, lower = odi
-            return FormulationRows(active=inside.copy(), lower=lower, kp=kp, kv=kv)
-        inside[idx] = True
-        self._kp0[idx], self._kv0[idx] = kp_e, kv_e
-        self._h_on[idx] = np.maximum(h[idx], self.h_d)
-        self._approach[idx] = False if moved is None else moved[idx] & (hd0[idx] < 0.0)
-        return self._rows(c, inside)
-
-    def _rows(self, c: ConstraintRows, inside: np.ndarray) -> FormulationRows:
-        """The ODI rows of the latched gains (eqs. 28-29) where ``inside``."""
-        kp, kv, lower = nonlinear_odi_rows(self._kp0, self._kv0, self.phi_p, self.phi_v,
-                                           self._depth, c.h, c.hd, c.drift,
-                                           inside.view(np.uint8))
-        return FormulationRows(active=inside.copy(), lower=lower, kp=kp, kv=kv)

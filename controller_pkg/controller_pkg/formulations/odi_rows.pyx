@@ -9,9 +9,9 @@ order of the formula (the build turns off fused multiply-adds, so it rounds as N
 element-wise operations do).
 
 :func:`adaptive_cycle` is the per-cycle pass of :class:`AdaptiveGains`: which rows are inside
-its activation region given the latched arrays, eq. 27's gains of the rows that latch, and the
-rows. What a latch reads (the bound events, the approach they impose) and the binding entry
-are decided in ``adaptive_gains.py``.
+its activation region given the latched arrays (the binding entry included), the gains of the
+rows that latch (the entry's or eq. 27's), and the rows. What a latch reads (the bound
+events, the approach they impose) is decided in ``adaptive_gains.py``.
 """
 
 from libc.math cimport INFINITY, sqrt
@@ -111,8 +111,28 @@ def eq27_gains(const double[:] h0, const double[:] hd0, double h_d, double xi,
     return kp_out, kv_out
 
 
+cdef inline void _entry(double v, double h_d, double rate_min, double rate_max, double a_max,
+                        double* kp, double* kv) noexcept nogil:
+    """:func:`entry_gains` of one row approaching at ``v`` > 0, into kp, kv."""
+    cdef double r = _np_min(_np_min(_np_max(v / h_d, rate_min), rate_max), 2.0 * a_max / v)
+    kp[0], kv[0] = r * r, 2.0 * r
+
+
+def entry_rows(const double[:] v, double h_d, double rate_min, double rate_max,
+               const double[:] a_max):
+    """(Kp, Kv) of :func:`entry_gains` on rows of shape (k,) (``v`` and ``a_max`` per row)."""
+    cdef Py_ssize_t i, k = v.shape[0]
+    kp_out, kv_out = np.empty(k), np.empty(k)
+    cdef double[::1] kp = kp_out
+    cdef double[::1] kv = kv_out
+    for i in range(k):
+        _entry(v[i], h_d, rate_min, rate_max, a_max[i], &kp[i], &kv[i])
+    return kp_out, kv_out
+
+
 def adaptive_cycle(double h_d, double phi_p, double phi_v, double a_max, double xi,
-                   double rate_min, double rate_max, const double[:] h, const double[:] hd,
+                   double rate_min, double rate_max, bint binding, const double[:] h,
+                   const double[:] hd,
                    const double[:] hd0, const double[:] drift, const double[:] row_a_max,
                    const unsigned char[:] moved, unsigned char[::1] active, double[::1] kp0,
                    double[::1] kv0, double[::1] h_on, unsigned char[::1] approach,
@@ -120,12 +140,14 @@ def adaptive_cycle(double h_d, double phi_p, double phi_v, double a_max, double 
     r"""One cycle of :class:`AdaptiveGains`' POSITION rows on its latched arrays, in place.
 
     A row is inside when :math:`h \leq h_d`, or active and :math:`h \leq h_{on}` (its
-    activation height), or approaching with :math:`\dot h^2 \geq a_{max} h` (the budget's
-    early activation); ``active`` becomes that. A row inside latches (``NEW``) when it was not
-    active, its bound moved, or it approached a moving bound and now has :math:`\dot h \geq 0`:
-    eq. 27's gains at (h, hd0) within its budget (:func:`activation_gains`), h_on = max(h, h_d),
-    ``approach`` where its bound moved and hd0 < 0. Rows outside are reset (gains 0,
-    ``h_on = h_d``, no approach).
+    activation height), or (``binding``) it enters: approaching from above that, no higher
+    than any entry gains reach and with :func:`entry_gains` asking a deceleration, or it is
+    approaching with :math:`\dot h^2 \geq a_{max} h` (the budget's early activation);
+    ``active`` becomes that. A row inside latches (``NEW``) when it entered, was not active,
+    its bound moved, or it approached a moving bound and now has :math:`\dot h \geq 0`: the
+    entry's gains, else eq. 27's at (h, hd0) within its budget (:func:`activation_gains`);
+    h_on = max(h, h_d), ``approach`` where its bound moved and hd0 < 0. Rows outside are
+    reset (gains 0, ``h_on = h_d``, no approach).
 
     Args:
         h_d: activation margin, > 0.
@@ -135,6 +157,7 @@ def adaptive_cycle(double h_d, double phi_p, double phi_v, double a_max, double 
         xi: damping coefficient, >= 1.
         rate_min: smallest slope in [1/s].
         rate_max: largest slope in [1/s] (1/dt).
+        binding: the binding entry on (:class:`AdaptiveGains`, "Binding entry").
         h: constraint values, shape (m,).
         hd: their rates, shape (m,).
         hd0: the approach a latch reads (hd, or what a bound event imposes), shape (m,).
@@ -155,8 +178,8 @@ def adaptive_cycle(double h_d, double phi_p, double phi_v, double a_max, double 
     """
     cdef Py_ssize_t i, m = h.shape[0]
     cdef Py_ssize_t n_inside = 0, n_new = 0, n_left = 0
-    cdef bint was, inside, margin, ev
-    cdef double a, d, hi, hdi
+    cdef bint was, inside, margin, ev, entering
+    cdef double a, d, hi, hdi, v, kp_e = 0.0, kv_e = 0.0
     cdef double s = sqrt(1.0 - xi ** -2)
     cdef bint has_rows = row_a_max is not None, has_moved = moved is not None
     for i in range(m):
@@ -166,19 +189,27 @@ def adaptive_cycle(double h_d, double phi_p, double phi_v, double a_max, double 
         if has_rows:
             a = _np_min(row_a_max[i], a_max)
         margin = hi <= h_d or (was and hi <= h_on[i])
-        inside = margin
+        inside, entering = margin, False
         if not inside and hdi < 0.0:
-            inside = hdi * hdi >= a * hi
+            if binding:  # the highest entry any gains give: h_c = 2 v / r, r >= rate_min's
+                v = -hdi  # or the budget's
+                if hi <= _np_max(2.0 * v / rate_min, v * v / a if a > 0.0 else INFINITY):
+                    _entry(v, h_d, rate_min, rate_max, a, &kp_e, &kv_e)
+                    entering = -kv_e * hdi - kp_e * hi >= 0.0
+            inside = entering or hdi * hdi >= a * hi
         d = h_d - hi
         d = depth[i] = 0.0 if d < 0.0 else d  # np.maximum(., 0): NaN stays
         status[i] = MARGIN if margin else 0
         if inside:
             n_inside += 1
-            if not was or ev or (approach[i] and hdi >= 0.0):
+            if entering or not was or ev or (approach[i] and hdi >= 0.0):
                 status[i] |= NEW
                 n_new += 1
-                _eq27(hi, hd0[i], h_d, xi, s, rate_min, rate_max, a, 1.0 + phi_p * d,
-                      1.0 + phi_v * d, &kp0[i], &kv0[i])
+                if entering:
+                    kp0[i], kv0[i] = kp_e, kv_e
+                else:
+                    _eq27(hi, hd0[i], h_d, xi, s, rate_min, rate_max, a, 1.0 + phi_p * d,
+                          1.0 + phi_v * d, &kp0[i], &kv0[i])
                 h_on[i] = _np_max(hi, h_d)
                 approach[i] = ev and hd0[i] < 0.0
         else:
