@@ -17,7 +17,7 @@ from controller_pkg.formulations.formulation import (
     idle_rows,
     velocity_rows,
 )
-from controller_pkg.formulations.odi_rows import nonlinear_odi_rows
+from controller_pkg.formulations.odi_rows import adaptive_cycle, entry_rows, eq27_gains
 
 
 def activation_gains(
@@ -93,29 +93,11 @@ def activation_gains(
     Returns:
         (Kp in [1/s^2], Kv in [1/s]), each of shape (k,).
     """
-    h0 = np.asarray(h0, dtype=float)
-    hd0 = np.asarray(hd0, dtype=float)
-    reach = np.abs(hd0) / rate_max  # travel within one sampling pole: "on the bound"
-    regular = h0 > -reach
-    h_eff = np.maximum(h0, reach)
-    slope = np.where(regular, hd0 / np.where(regular & (h_eff > 0.0), h_eff, 1.0), 0.0)
-    r = np.where(regular, np.maximum(-slope, rate_min),
-                 np.maximum(np.maximum(-hd0, 0.0) / h_d, rate_min))
-    r = np.minimum(r, rate_max)
-    s = np.sqrt(1.0 - xi**-2)
-    a_max = np.broadcast_to(np.asarray(a_max, dtype=float), h0.shape)
-    if np.isfinite(a_max).any():  # a(r) (1 + s) = B r - A r^2
-        f_p, f_v = factors
-        A, B = f_p * (1.0 - s) * h0, -2.0 * f_v * hd0
-        over = (B * r - A * r * r) > a_max * (1.0 + s)  # the rule's gains ask too much
-        if over.any():
-            C = np.where(over, a_max, 0.0) * (1.0 + s)
-            den = B + np.sqrt(np.maximum(B * B - 4.0 * A * C, 0.0))  # 0 only where C = 0
-            budget = np.divide(2.0 * C, den, out=np.zeros_like(den), where=over & (den > 0.0))
-            r = np.where(over, budget, r)
-    kv = 2.0 * r / (1.0 + s)
-    kp = (kv / (2.0 * xi)) ** 2
-    return kp, kv
+    rows = [np.asarray(x, dtype=float) for x in np.broadcast_arrays(
+        h0, hd0, a_max, *factors)]
+    kp, kv = eq27_gains(*(x.ravel() for x in rows[:2]), h_d, xi, rate_min, rate_max,
+                        *(x.ravel() for x in rows[2:]))
+    return kp.reshape(rows[0].shape), kv.reshape(rows[0].shape)
 
 
 def entry_gains(v: np.ndarray, h_d: float, rate_min: float, rate_max: float = np.inf,
@@ -138,10 +120,9 @@ def entry_gains(v: np.ndarray, h_d: float, rate_min: float, rate_max: float = np
     Returns:
         (Kp in [1/s^2], Kv in [1/s]), each of shape (k,).
     """
-    v = np.asarray(v, dtype=float)
-    r = np.minimum(np.maximum(v / h_d, rate_min), rate_max)
-    r = np.minimum(r, np.divide(2.0 * np.asarray(a_max, dtype=float), v))
-    return r * r, 2.0 * r
+    v, a_max = (np.asarray(x, dtype=float) for x in np.broadcast_arrays(v, a_max))
+    kp, kv = entry_rows(v.ravel(), h_d, rate_min, rate_max, a_max.ravel())
+    return kp.reshape(v.shape), kv.reshape(v.shape)
 
 
 #: The activation rules (class docstring): the geometry's own, the binding entry, or the
@@ -449,10 +430,14 @@ class AdaptiveGains(Formulation):
             self.binding_entry = rule == "binding"
 
     def _resize(self, m: int) -> None:
+        # the latched arrays, written in place by the cycle's kernel (uint8 views of bools)
         self._active = np.zeros(m, dtype=bool)
         self._kp0, self._kv0 = np.zeros(m), np.zeros(m)
         self._h_on = np.full(m, self.h_d)  # height below which an active row stays active
         self._approach = np.zeros(m, dtype=bool)  # re-latched by a bound moving into the state
+        self._depth, self._status = np.zeros(m), np.zeros(m, dtype=np.uint8)
+        self._latched = (self._active.view(np.uint8), self._kp0, self._kv0, self._h_on,
+                         self._approach.view(np.uint8), self._depth, self._status)
         self._bound, self._bound_rate = None, None
 
     @property
@@ -469,60 +454,18 @@ class AdaptiveGains(Formulation):
             self._resize(m)
         h, hd = c.h, c.hd
         if self._bound is None or (c.bound is self._bound and c.bound_rate is self._bound_rate):
-            moved = np.zeros(m, dtype=bool)  # a constant bound's shared arrays: no event
+            moved = None  # a constant bound's shared arrays: no event
         else:
             moved = bound_events(c.bound, c.bound_rate, self._bound, self._bound_rate, dt)
         self._bound, self._bound_rate = _kept(c.bound), _kept(c.bound_rate)
-        inside = (h <= self.h_d) | (self._active & (h <= self._h_on))
-        a_max = np.broadcast_to(self.a_max if c.a_max is None else
-                                np.minimum(c.a_max, self.a_max), (m,))
-        entering = np.zeros(m, dtype=bool)
-        approaching = (hd < 0.0) & ~inside
-        idx = np.flatnonzero(approaching) if self.binding_entry else ()
-        if len(idx):  # the highest entry any gains give: h_c = 2 v / r, r >= rate_min's or
-            v = -hd[idx]  # the budget's (entry_gains)
-            budget = np.divide(v * v, a_max[idx], out=np.full(v.size, np.inf),
-                               where=a_max[idx] > 0.0)
-            idx = idx[h[idx] <= np.maximum(2.0 * v / self.rate_min, budget)]
-        if len(idx):  # binding entry from above the margin (class docstring)
-            kp_e, kv_e = entry_gains(-hd[idx], self.h_d, self.rate_min, 1.0 / dt, a_max[idx])
-            binding = -kv_e * hd[idx] - kp_e * h[idx] >= 0.0
-            idx, kp_e, kv_e = idx[binding], kp_e[binding], kv_e[binding]
-            entering[idx] = True
-            inside |= entering
-            approaching &= ~entering
-        if approaching.any():  # early activation: eq. 27 would ask more than a_max later
-            inside |= approaching & (hd * hd >= a_max * h)
-        if not inside.any():  # the usual case far from the bounds: nothing to compute
-            if self._active.any():
-                self._kp0[:], self._kv0[:] = 0.0, 0.0
-                self._h_on[:] = self.h_d
-                self._approach[:] = False
-            self._active = inside
+        # a bound event latches at least the approach the bound imposes (class docstring)
+        hd0 = hd if moved is None or not moved.any() else np.where(
+            moved, np.minimum(hd, c.bound_hd), hd)
+        *_, odi = adaptive_cycle(
+            self.h_d, self.phi_p, self.phi_v, self.a_max, self.xi, self.rate_min, 1.0 / dt,
+            self.binding_entry, h, hd, hd0, c.drift, c.a_max,
+            None if moved is None else moved.view(np.uint8), *self._latched)
+        if odi is None:  # far from the bounds (the cycle reset the rows)
             return idle_rows(m)
-        depth = np.maximum(self.h_d - h, 0.0)
-        new = inside & (~self._active | moved) | entering
-        new |= inside & self._approach & (hd >= 0.0)  # caught up (class docstring)
-        if new.any():
-            latch = new & ~entering  # (the entering rows' gains are the entry's, above)
-            # a bound event latches at least the approach the bound imposes (class docstring)
-            hd0 = np.where(moved, np.minimum(hd, c.bound_hd), hd) if moved.any() else hd
-            d = depth[latch]
-            self._kp0[latch], self._kv0[latch] = activation_gains(
-                h[latch], hd0[latch], self.h_d, self.xi, self.rate_min, 1.0 / dt,
-                a_max[latch], (1.0 + self.phi_p * d, 1.0 + self.phi_v * d),
-            )
-            if entering.any():
-                self._kp0[idx], self._kv0[idx] = kp_e, kv_e
-            self._h_on[new] = np.maximum(h[new], self.h_d)
-            self._approach[new] = moved[new] & (hd0[new] < 0.0)
-        outside = ~inside
-        if outside.any():
-            self._kp0[outside] = 0.0
-            self._kv0[outside] = 0.0
-            self._h_on[outside] = self.h_d
-            self._approach[outside] = False
-        self._active = inside
-        kp, kv, lower = nonlinear_odi_rows(self._kp0, self._kv0, self.phi_p, self.phi_v, depth,
-                                           h, hd, c.drift, inside.view(np.uint8))
-        return FormulationRows(active=inside.copy(), lower=lower, kp=kp, kv=kv)
+        kp, kv, lower = odi
+        return FormulationRows(active=self._active.copy(), lower=lower, kp=kp, kv=kv)

@@ -6,8 +6,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller_pkg.constraints.constraint import ConstraintRows
+from controller_pkg.fast_init import fast_init
 
 
+@fast_init
 @dataclass(frozen=True)
 class FormulationRows:
     r"""QP rows emitted by a formulation for one constraint, one entry per geometry row.
@@ -74,6 +76,11 @@ def velocity_rows(c: ConstraintRows, gamma: float) -> FormulationRows:
     """
     active, kp, kv = _constant_arrays(c.h.size, gamma)
     return FormulationRows(active=active, lower=-gamma * c.h - c.drift, kp=kp, kv=kv)
+
+
+def empty_rows(m: int) -> FormulationRows:
+    """New, uninitialised rows of m entries, for a kernel to write (``active`` as uint8)."""
+    return FormulationRows(np.empty(m, dtype=bool), np.empty(m), np.empty(m), np.empty(m))
 
 
 _VELOCITY: dict[tuple[int, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
