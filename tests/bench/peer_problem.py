@@ -103,8 +103,10 @@ def our_config(robot: RobotModel, hand_target, com_target) -> dict:
             "com": {"type": "com", "axes": [0, 1], "kp": COM["kp"], "weight": COM["weight"],
                     "target": list(map(float, com_target)), "max_error": UNSATURATED},
         },
-        # PlaCo's side has neither the default balance rows nor the tasks' error saturation
+        # PlaCo's side has neither the default balance rows, the default base orientation task
+        # nor the tasks' error saturation
         "balance": {"enabled": False},
+        "base_orientation": {"enabled": False},
         "constraints": {
             "joint_bounds": {"type": "joint_position", "joints": list(robot.joint_names),
                              "formulation": dict(JOINT_LIMIT_FORMULATION)},
