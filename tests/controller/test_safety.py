@@ -40,6 +40,7 @@ def test_guard_output_obeys_limits_velocity_and_step_whatever_the_input():
 
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered in reduce:RuntimeWarning")  # on purpose
 def test_guard_counts_non_finite_samples_only():
     """NaN or Inf in q* or qd* holds the previous command; finite values whose sum overflows
     are clamped but not taken as non-finite."""
