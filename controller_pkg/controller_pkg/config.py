@@ -219,7 +219,7 @@ def build_tasks(robot: RobotModel, cfg: Mapping):
 
 
 #: Gains of the default base orientation task: the CoM task's weight, the posture's kp.
-BASE_ORIENTATION = {"kp": 10.0, "weight": 100.0}
+BASE_ORIENTATION = {"kp": 10.0, "weight": 1000.0}
 
 
 def root_body_frame(robot: RobotModel) -> str:
