@@ -57,7 +57,7 @@ Schema (every key optional unless marked; ranges are checked, errors name the pa
     base_orientation:               # the base held at its (re)start orientation (on by default)
       enabled: true
       kp: 10.0                      # [1/s^2]; kd default critical
-      weight: 100.0
+      weight: 1000.0                # 10x a frame task's usual 100 (build_base_orientation)
     joint_limits:                   # every joint in its URDF limits (on by default); joints a
       enabled: true                 # joint_position constraint bounds are left to it
       margin: 0.0                   # inward [rad], >= 0 (0: where the guard clips)
@@ -218,7 +218,8 @@ def build_tasks(robot: RobotModel, cfg: Mapping):
     return tasks
 
 
-#: Gains of the default base orientation task: the CoM task's weight, the posture's kp.
+#: Gains of the default base orientation task: the posture's kp, ten times the weight of the
+#: frame and CoM tasks' usual 100 (``build_base_orientation``).
 BASE_ORIENTATION = {"kp": 10.0, "weight": 1000.0}
 
 
@@ -243,8 +244,17 @@ def build_base_orientation(robot: RobotModel, cfg: Mapping, tasks) -> list:
     the joints only), so a frame target the arm cannot reach (its joints at their limits, the
     hand on a distance bound) is served through the floating base: the robot leans until
     balance binds (``hand_into_torso``: 5.5 deg, the CoM 42 mm back onto the heels' margin).
-    The task holds the base's orientation at the (re)start, pulling back with kp x angle at
-    the CoM task's weight (TSID's humanoid set-ups weight the root orientation as the CoM).
+    The task holds the base's orientation at the (re)start, pulling back with kp x angle.
+
+    Its weight is ten times a frame task's usual 100: at 100 (TSID's humanoid set-ups weight
+    the root orientation as the CoM) an unsaturated hand target across the body (the
+    campaign's ``collision_frame`` into the other arm's elbow: the shoulder roll at its
+    inward limit, the distance bound on the pair) rolled the pelvis through the hips, 10-20
+    deg with the feet flat and the controller's estimate tracking it (a commanded lean, not
+    a tipping foot), until the CoM stood over one foot and the robot fell, with every
+    formulation (seed 0 ``collision_frame_019``; ``tests/campaign/
+    test_balance_under_constraints.py``). At 1000 the hand is served by the arm and the
+    waist, the pelvis stays within 2.5 deg.
     """
     section = _section(cfg, "base_orientation", "", ("enabled", "kp", "kd", "weight"))
     if not _bool(section, "enabled", "base_orientation", True):
