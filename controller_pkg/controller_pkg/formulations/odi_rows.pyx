@@ -34,6 +34,19 @@ cdef inline void _odi_row(Py_ssize_t i, const double[:] kp0, const double[:] kv0
     lower[i] = -kv[i] * hd[i] - kp[i] * h[i] - drift[i] if active else -INFINITY
 
 
+cdef tuple _odi_rows(const double[:] kp0, const double[:] kv0, double phi_p, double phi_v,
+                     const double[:] depth, const double[:] h, const double[:] hd,
+                     const double[:] drift, const unsigned char[:] active):
+    cdef Py_ssize_t i, m = h.shape[0]
+    kp_out, kv_out, lower_out = np.empty(m), np.empty(m), np.empty(m)
+    cdef double[::1] kp = kp_out
+    cdef double[::1] kv = kv_out
+    cdef double[::1] lower = lower_out
+    for i in range(m):
+        _odi_row(i, kp0, kv0, phi_p, phi_v, depth[i], h, hd, drift, active[i], kp, kv, lower)
+    return kp_out, kv_out, lower_out
+
+
 def nonlinear_odi_rows(const double[:] kp0, const double[:] kv0, double phi_p, double phi_v,
                        const double[:] depth, const double[:] h, const double[:] hd,
                        const double[:] drift, const unsigned char[:] active):
@@ -50,14 +63,7 @@ def nonlinear_odi_rows(const double[:] kp0, const double[:] kv0, double phi_p, d
         drift: the rows' drift, shape (m,).
         active: 1 where the row is enforced (``bool_array.view(np.uint8)``), shape (m,).
     """
-    cdef Py_ssize_t i, m = h.shape[0]
-    kp_out, kv_out, lower_out = np.empty(m), np.empty(m), np.empty(m)
-    cdef double[::1] kp = kp_out
-    cdef double[::1] kv = kv_out
-    cdef double[::1] lower = lower_out
-    for i in range(m):
-        _odi_row(i, kp0, kv0, phi_p, phi_v, depth[i], h, hd, drift, active[i], kp, kv, lower)
-    return kp_out, kv_out, lower_out
+    return _odi_rows(kp0, kv0, phi_p, phi_v, depth, h, hd, drift, active)
 
 
 cdef inline double _np_max(double a, double b) noexcept nogil:
@@ -218,13 +224,8 @@ def adaptive_cycle(double h_d, double phi_p, double phi_v, double a_max, double 
         active[i] = inside
     if n_inside == 0:
         return n_inside, n_new, n_left, None
-    kp_out, kv_out, lower_out = np.empty(m), np.empty(m), np.empty(m)
-    cdef double[::1] kp = kp_out
-    cdef double[::1] kv = kv_out
-    cdef double[::1] lower = lower_out
-    for i in range(m):
-        _odi_row(i, kp0, kv0, phi_p, phi_v, depth[i], h, hd, drift, active[i], kp, kv, lower)
-    return n_inside, n_new, n_left, (kp_out, kv_out, lower_out)
+    return n_inside, n_new, n_left, _odi_rows(kp0, kv0, phi_p, phi_v, depth, h, hd, drift,
+                                              active)
 
 
 def damper_rows(double kp, double kv, double h_d, bint always, const double[:] h,

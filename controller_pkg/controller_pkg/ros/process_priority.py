@@ -63,6 +63,26 @@ def make_background(pid: int) -> str:
     return ""
 
 
+def _each_thread(pid: int, set_one, refused: str) -> str:
+    """``set_one(tid)`` on every thread of process ``pid`` (``/proc/<pid>/task``).
+
+    Returns:
+        "" when done, otherwise why not (``refused`` and the error, for the first refusal).
+    """
+    try:
+        threads = [int(t) for t in os.listdir(f"/proc/{pid}/task")]
+    except OSError as exc:
+        return f"its threads are not readable ({exc.strerror})"
+    for tid in threads:
+        try:
+            set_one(tid)
+        except ProcessLookupError:
+            continue  # the thread ended meanwhile
+        except OSError as exc:
+            return f"{refused} refused ({exc.strerror})"
+    return ""
+
+
 def promote(pid: int, priority: int = 0) -> str:
     """Give every thread of process ``pid`` nice 0, or SCHED_FIFO ``priority`` if > 0.
 
@@ -72,20 +92,12 @@ def promote(pid: int, priority: int = 0) -> str:
     Returns:
         "" when granted, otherwise why not (for the first thread refused).
     """
-    try:
-        threads = [int(t) for t in os.listdir(f"/proc/{pid}/task")]
-    except OSError as exc:
-        return f"its threads are not readable ({exc.strerror})"
-    for tid in threads:
-        try:
-            os.setpriority(os.PRIO_PROCESS, tid, 0)
-            if priority:
-                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
-        except ProcessLookupError:
-            continue  # the thread ended meanwhile
-        except OSError as exc:
-            return f"priority {priority or 'nice 0'} refused ({exc.strerror})"
-    return ""
+    def set_one(tid: int) -> None:
+        os.setpriority(os.PRIO_PROCESS, tid, 0)
+        if priority:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+
+    return _each_thread(pid, set_one, f"priority {priority or 'nice 0'}")
 
 
 def loop_cpus() -> tuple[int, int] | None:
@@ -100,18 +112,7 @@ def pin(pid: int, cpu: int) -> str:
     Returns:
         "" when done, otherwise why not (the process keeps running on any CPU).
     """
-    try:
-        threads = [int(t) for t in os.listdir(f"/proc/{pid}/task")]
-    except OSError as exc:
-        return f"its threads are not readable ({exc.strerror})"
-    for tid in threads:
-        try:
-            os.sched_setaffinity(tid, {cpu})
-        except ProcessLookupError:
-            continue  # the thread ended meanwhile
-        except OSError as exc:
-            return f"CPU {cpu} refused ({exc.strerror})"
-    return ""
+    return _each_thread(pid, lambda tid: os.sched_setaffinity(tid, {cpu}), f"CPU {cpu}")
 
 
 def make_realtime(pid: int, priority: int = DEFAULT_PRIORITY) -> str:
