@@ -159,7 +159,12 @@ def test_constraint_states_and_times_are_reported(robot):
 
 
 def test_kinematic_closed_loop_reaches_hand_target_with_feet_fixed(robot):
-    """The command's vdot integrated as the next state, 200 steps (1 s)."""
+    """The command's vdot integrated as the next state, 300 steps (1.5 s).
+
+    The hand settles where the posture task and the default base orientation task (weight 1000:
+    the base no longer leans toward the target) balance it: 10.9 mm short at 1 s, 9.2 at 1.5 s,
+    9.0 at 2 s (7.8 at weight 100).
+    """
     ctl = build_controller(config(), robot)
     model, data = robot.model, robot.model.createData()
     q = standing_q(robot)
@@ -169,7 +174,7 @@ def test_kinematic_closed_loop_reaches_hand_target_with_feet_fixed(robot):
     target = data.oMf[hand].translation + np.array([0.1, 0.0, 0.0])
     ctl.builder.tasks[1].set_target(target)
     feet = [c.sole_placement(type("K", (), {"data": data})) for c in ctl.builder.contacts]
-    for k in range(200):
+    for k in range(300):
         r = ctl.step(k * DT, q[7:], imu(q, v))
         q_measured = q
         q = pin.integrate(model, q, v * DT + 0.5 * r.vdot * DT**2)
