@@ -24,14 +24,15 @@ playing loop leaves idle rather than half of the loop's own; when their turn com
 Without it (:func:`can_promote`) they start at normal priority.
 
 A core each (:func:`loop_cpus`, :func:`pin`): the simulator and the controller run on two
-different CPUs, every thread of each. A lockstep loop is a relay (state -> controller ->
-command -> simulator): the kernel wakes the process a message is for on the core of the one
-that sent it (wake-affine), so both shared one core, each one's caches cold after the other's
-turn, and the work each does after its answer (the simulator's ground truth and /tf, the
-controller's constraint states, viewer topics and status) delayed the other instead of
-overlapping it. Pinned, on this 2-core machine: lockstep 2.51-2.68x real time against
-1.77-2.27x, with the recorder 1.96-2.21x against 1.60-1.98x (interleaved pairs, load 1-3.6).
-The recorder and the scenario player stay free to run on any core.
+different CPUs, every thread of each, so the machine's other work cannot push them onto one
+core together (a lockstep loop is a relay, state -> controller -> command -> simulator: what
+each does after its answer, the simulator's ground truth and /tf, the controller's constraint
+states, viewer topics and status, then overlaps the other's turn instead of delaying it).
+Measured on this 2-core machine (interleaved pairs, ``bench_closed_loop.py --vs-unpinned``):
+under other load (4.8-6.9) lockstep 2.59x real time against 1.71x (pairs 1.24-1.56), with the
+recorder 2.25x against 1.43x (1.36-1.68); on an idle machine (load 1) the same, 2.78x against
+2.88x (0.95-0.99), with the recorder 0.91-1.09. The recorder and the scenario player stay free
+to run on any core.
 """
 
 import os
