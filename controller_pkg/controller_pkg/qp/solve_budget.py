@@ -119,8 +119,9 @@ class SolveBudget:
             share: the fraction of the budget spent by the end of this solve, in (0, 1].
             remaining: solves still to come this cycle, this one included (>= 1): this one
                 gets an equal part of what is left.
-            strict: predict every outer iteration at its inner cap (``max_iter_in + 1``),
-                for a speculative solve that must not overrun its part.
+            strict: cap the inner iterations at the prediction (``inner_per_outer``, at
+                most ``max_iter_in``) and predict every outer one at that cap + 1, for a
+                speculative solve that must not overrun its part.
         """
         self._settle()
         n, n_eq, n_in = shape
@@ -130,9 +131,12 @@ class SolveBudget:
         # strict: the inner iterations are capped at the prediction, so an outer one cannot
         # take more (at ProxQP's own inner cap, 11, the hard retries after relaxed cycles got 5
         # outer iterations, too few: they failed where they took 1-4 inner ones per outer)
-        inner_cap = min(math.ceil(c.inner_per_outer), solver.max_iter_in) if strict else None
-        inner = solver.max_iter_in + 1 if inner_cap is None else inner_cap + 1
-        per_outer = c.iteration * size * (inner if strict else min(c.inner_per_outer, inner))
+        if strict:
+            inner_cap = min(math.ceil(c.inner_per_outer), solver.max_iter_in)
+            inner = inner_cap + 1
+        else:
+            inner_cap, inner = None, min(c.inner_per_outer, solver.max_iter_in + 1)
+        per_outer = c.iteration * size * inner
         left = (share * self.seconds - self._spent) / max(1, remaining)
         outer = math.floor((left - fixed) / per_outer)
         if self.wall_clock:
